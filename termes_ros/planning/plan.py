@@ -13,6 +13,7 @@ the simulator's job (:mod:`termes_ros.planning.simulate`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import hashlib
 import json
 from pathlib import Path
 from typing import Any
@@ -118,6 +119,23 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
     }
     out.update(plan.extra)
     return out
+
+
+def plan_id(plan: Plan) -> str:
+    """Content hash of what a build depends on (target, entries, tree, steps): the plan id.
+
+    Two plans with the same id build the same thing the same way, so a re-published plan is
+    recognised; ``stats`` and extra keys (a schedule, for instance) do not change it.
+    """
+    core = {
+        'target': plan.target,
+        'entries': [list(c) for c in plan.entries],
+        'parent': [list(p) for p in plan.parent],
+        'steps': [[s.id, s.wave, s.op, list(s.cell), [list(c) for c in s.path]]
+                  for s in plan.steps],
+    }
+    digest = hashlib.sha256(json.dumps(core, separators=(',', ':')).encode()).hexdigest()
+    return digest[:16]
 
 
 def write_plan(plan: Plan, path: str | Path) -> None:
