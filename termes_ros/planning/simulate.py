@@ -1,0 +1,204 @@
+"""The physics referee: run a plan's steps on a height grid, report the first illegal action.
+
+The simulator trusts nothing the planner computed: it reads only the padded ``target``, the
+``entries`` and the ``steps`` (never the tree rows, ``stats`` or the planner's markers), starts
+from an empty grid and applies planning.md sections 1-2 literally:
+
+- a robot leaves the reservoir on the ground (height 0), carrying a block for an add;
+- it steps between the ground and an entry cell, or between 4-adjacent cells, only when the two
+  heights differ by at most 1;
+- standing at height ``s`` it drops on an adjacent cell of height ``s`` or picks up from an
+  adjacent cell of height ``s + 1``; from the ground it acts on the entry cell it stands next to;
+- it walks back the same way (re-checked, since the action changed the grid) and leaves;
+- waves never decrease, odd waves only add, even waves only remove;
+- at the end every padded cell is at its target (ramps removed).
+
+The per-move and per-action checks (:func:`move_error`, :func:`action_error`,
+:func:`apply_action`) work on a bare heights array, so an event-level simulator of several robots
+can reuse them. Checks return an error text (no exception) because an illegal plan is a result,
+not bad input.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Collection, Iterable, Sequence
+
+import numpy as np
+
+from termes_ros.planning.plan import ADD, REMOVE, Cell, Plan, Step
+
+GROUND = None
+"""Stands for the ground outside the grid (height 0) in :func:`move_error`/:func:`action_error`."""
+
+
+@dataclass
+class SimulationResult:
+    """Outcome of a simulation.
+
+    ``error`` is one line (None when ``ok``); ``step_id`` and ``cell`` locate the first illegal
+    action (``step_id`` is None when the steps are legal but the final grid misses the target);
+    ``heights`` is the padded grid after the last legal step; ``steps_done`` counts legal steps.
+    """
+
+    ok: bool
+    error: str | None
+    step_id: int | None
+    cell: Cell | None
+    heights: np.ndarray
+    steps_done: int
+
+
+def _fmt(cell: Cell) -> str:
+    return f'[{cell[0]}, {cell[1]}]'
+
+
+def _inside(heights: np.ndarray, cell: Cell) -> bool:
+    return 0 <= cell[0] < heights.shape[0] and 0 <= cell[1] < heights.shape[1]
+
+
+def _adjacent(a: Cell, b: Cell) -> bool:
+    return abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1
+
+
+def _height(heights: np.ndarray, cell: Cell | None) -> int:
+    return 0 if cell is GROUND else int(heights[cell])
+
+
+def move_error(heights: np.ndarray, src: Cell | None, dst: Cell | None,
+               entries: Collection[Cell]) -> str | None:
+    """Why a robot cannot walk from ``src`` to ``dst`` now, or None if it can.
+
+    Either end may be :data:`GROUND` (entering or leaving the grid), which needs the other end to
+    be an entry cell. Otherwise the cells must be 4-adjacent and inside the grid. In every case
+    the heights may differ by at most 1. O(1) plus one membership test in ``entries``.
+    """
+    for cell in (src, dst):
+        if cell is not GROUND and not _inside(heights, cell):
+            return f'cell {_fmt(cell)} is outside the grid'
+    if src is GROUND and dst is GROUND:
+        return 'a move needs at least one cell'
+    if src is GROUND or dst is GROUND:
+        cell = dst if src is GROUND else src
+        if cell not in entries:
+            return f'{_fmt(cell)} is not an entry cell, so it is not reachable from the ground'
+    elif not _adjacent(src, dst):
+        return f'{_fmt(src)} and {_fmt(dst)} are not adjacent'
+    h_src, h_dst = _height(heights, src), _height(heights, dst)
+    if abs(h_src - h_dst) > 1:
+        where = 'the ground' if src is GROUND else _fmt(src)
+        there = 'the ground' if dst is GROUND else _fmt(dst)
+        return f'robot at height {h_src} on {where} cannot move to {there} at height {h_dst}'
+    return None
+
+
+def action_error(heights: np.ndarray, op: str, stand: Cell | None, cell: Cell,
+                 entries: Collection[Cell]) -> str | None:
+    """Why a robot standing on ``stand`` (or :data:`GROUND`) cannot do ``op`` on ``cell`` now.
+
+    An add needs ``h(cell) == s`` and a remove ``h(cell) == s + 1``, ``s`` being the robot's
+    height; ``cell`` must be 4-adjacent to ``stand``, or an entry cell when acting from the
+    ground. Returns None if the action is legal. Does not change ``heights``. O(1).
+    """
+    if op not in (ADD, REMOVE):
+        return f'unknown op {op!r}'
+    if not _inside(heights, cell):
+        return f'cell {_fmt(cell)} is outside the grid'
+    if stand is GROUND:
+        if cell not in entries:
+            return f'the robot on the ground can only act on an entry cell, not {_fmt(cell)}'
+    elif not _inside(heights, stand):
+        return f'cell {_fmt(stand)} is outside the grid'
+    elif not _adjacent(stand, cell):
+        return f'{_fmt(cell)} is not adjacent to {_fmt(stand)}'
+    s, h = _height(heights, stand), int(heights[cell])
+    if op == ADD and h != s:
+        return f'robot at height {s} cannot drop on a cell of height {h}'
+    if op == REMOVE and h != s + 1:
+        return f'robot at height {s} cannot pick up from a cell of height {h}'
+    return None
+
+
+def apply_action(heights: np.ndarray, op: str, cell: Cell) -> None:
+    """Apply a (checked) add or remove to ``heights`` in place."""
+    heights[cell] += 1 if op == ADD else -1
+
+
+def _walk_error(heights: np.ndarray, route: Sequence[Cell | None],
+                entries: Collection[Cell]) -> str | None:
+    for src, dst in zip(route, route[1:]):
+        err = move_error(heights, src, dst, entries)
+        if err:
+            return err
+    return None
+
+
+def step_error(heights: np.ndarray, step: Step, entries: Collection[Cell]) -> str | None:
+    """Execute one whole step on ``heights`` (in place) if legal, else return why not.
+
+    The robot walks ground -> ``path`` -> acts on ``step.cell`` -> walks ``path`` back -> ground.
+    On an error ``heights`` is left as it was before the step. O(len(path)).
+    """
+    label = f'step {step.id} ({step.op} {_fmt(step.cell)})'
+    path = list(step.path)
+    stand = path[-1] if path else GROUND
+    if step.cell in path:
+        return f'{label}: the target cell is on its own path'
+    if path and path[0] not in entries:
+        return f'{label}: the path starts at {_fmt(path[0])}, which is not an entry cell'
+    route = [GROUND] + path
+    err = _walk_error(heights, route, entries)
+    if err:
+        return f'{label} on the way in: {err}'
+    err = action_error(heights, step.op, stand, step.cell, entries)
+    if err:
+        where = 'the ground' if stand is GROUND else _fmt(stand)
+        return f'{label} from {where}: {err}'
+    apply_action(heights, step.op, step.cell)
+    err = _walk_error(heights, route[::-1], entries)
+    if err:
+        apply_action(heights, ADD if step.op == REMOVE else REMOVE, step.cell)
+        return f'{label} on the way back: {err}'
+    return None
+
+
+def _wave_error(step: Step, previous_wave: int) -> str | None:
+    label = f'step {step.id} ({step.op} {_fmt(step.cell)})'
+    if step.wave < previous_wave:
+        return f'{label}: wave {step.wave} comes after wave {previous_wave}'
+    if step.op == ADD and step.wave % 2 == 0:
+        return f'{label}: wave {step.wave} is even, and even waves only remove'
+    if step.op == REMOVE and step.wave % 2 == 1:
+        return f'{label}: wave {step.wave} is odd, and odd waves only add'
+    return None
+
+
+def simulate_steps(target: Sequence[Sequence[int]] | np.ndarray, entries: Iterable[Cell],
+                   steps: Iterable[Step], heights: np.ndarray | None = None) -> SimulationResult:
+    """Run ``steps`` from ``heights`` (default: all 0) and compare the end with ``target``.
+
+    ``target`` is the padded target grid. Stops at the first illegal step (bad wave order or
+    parity, illegal move or action). O(total path length + grid cells).
+    """
+    goal = np.asarray(target, dtype=np.int64)
+    grid = np.zeros_like(goal) if heights is None else np.array(heights, dtype=np.int64)
+    entry_set = {tuple(c) for c in entries}
+    done, wave = 0, 0
+    for step in steps:
+        err = _wave_error(step, wave) or step_error(grid, step, entry_set)
+        if err:
+            return SimulationResult(False, err, step.id, step.cell, grid, done)
+        wave = step.wave
+        done += 1
+    wrong = np.argwhere(grid != goal)
+    if len(wrong):
+        cell = (int(wrong[0][0]), int(wrong[0][1]))
+        err = (f'after {done} steps {len(wrong)} cells miss their target; first {_fmt(cell)} '
+               f'is at height {grid[cell]}, target {goal[cell]}')
+        return SimulationResult(False, err, None, cell, grid, done)
+    return SimulationResult(True, None, None, None, grid, done)
+
+
+def simulate(plan: Plan) -> SimulationResult:
+    """Execute ``plan`` by the physics alone (target, entries, steps) from an empty grid."""
+    return simulate_steps(plan.target, plan.entries, plan.steps)
