@@ -9,7 +9,8 @@ from an empty grid and applies planning.md sections 1-2 literally:
   heights differ by at most 1;
 - standing at height ``s`` it drops on an adjacent cell of height ``s`` or picks up from an
   adjacent cell of height ``s + 1``; from the ground it acts on the entry cell it stands next to;
-- it walks back the same way (re-checked, since the action changed the grid) and leaves;
+- it walks back the same way and leaves (the target cell is never on its own path, so the
+  way back meets the heights of the way in);
 - waves never decrease, odd waves only add, even waves only remove;
 - at the end every padded cell is at its target (ramps removed).
 
@@ -137,7 +138,9 @@ def step_error(heights: np.ndarray, step: Step, entries: Collection[Cell]) -> st
     """Execute one whole step on ``heights`` (in place) if legal, else return why not.
 
     The robot walks ground -> ``path`` -> acts on ``step.cell`` -> walks ``path`` back -> ground.
-    On an error ``heights`` is left as it was before the step. O(len(path)).
+    The action changes only ``step.cell``, which is checked not to lie on the path (nor, for a
+    non-empty path, be the entry), so the way back meets exactly the heights of the way in and
+    needs no second check. On an error ``heights`` is unchanged. O(len(path)).
     """
     label = f'step {step.id} ({step.op} {_fmt(step.cell)})'
     path = list(step.path)
@@ -155,10 +158,6 @@ def step_error(heights: np.ndarray, step: Step, entries: Collection[Cell]) -> st
         where = 'the ground' if stand is GROUND else _fmt(stand)
         return f'{label} from {where}: {err}'
     apply_action(heights, step.op, step.cell)
-    err = _walk_error(heights, route[::-1], entries)
-    if err:
-        apply_action(heights, ADD if step.op == REMOVE else REMOVE, step.cell)
-        return f'{label} on the way back: {err}'
     return None
 
 
