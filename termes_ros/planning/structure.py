@@ -1,11 +1,307 @@
-"""Height maps (structures): validation and random instances.
+"""Height maps (structures): reading, writing, validation, the built-in library, random instances.
 
-A structure is a 2-D numpy array of non-negative integer tower heights, rows x cols.
+A structure is a 2-D numpy array of non-negative integer tower heights, rows x cols. Files come
+in five formats, chosen by extension:
+
+- ``.txt``: whitespace-separated integers, one row a line; ``#`` starts a comment;
+- ``.csv``: comma-separated integers, one row a line; lines starting with ``#`` are comments;
+- ``.json``: ``{"heights": [[...], ...]}`` or a bare matrix;
+- ``.yaml`` / ``.yml``: the same two shapes;
+- ``.npy``: a 2-D integer numpy array (no pickles).
+
+Limits (bad input past them is refused with a one-line :class:`TermesInputError`): at most
+:data:`MAX_SIDE` rows and columns, heights at most :data:`MAX_HEIGHT`, files at most
+:data:`MAX_FILE_BYTES` bytes. They keep a planning request bounded, not the algorithms.
+
+The built-in library is ``config/structures/<name>.txt`` in the repository.
 """
 
 from __future__ import annotations
 
+import csv
+import io
+import json
+import math
+from numbers import Integral, Real
+from pathlib import Path
+from typing import Any, Callable
+
 import numpy as np
+import yaml
+
+from termes_ros.planning.errors import TermesInputError
+
+MAX_SIDE = 64
+"""Largest number of rows or columns of a structure."""
+MAX_HEIGHT = 64
+"""Largest tower height."""
+MAX_FILE_BYTES = 1 << 20
+"""Largest structure file read (1 MiB; a full 64x64 text matrix takes about 12 KiB)."""
+
+STRUCTURES_DIR = Path(__file__).resolve().parents[2] / 'config' / 'structures'
+"""Where the built-in structures live, one ``<name>.txt`` file each."""
+
+
+def validate_structure(obj: Any) -> np.ndarray:
+    """Check a matrix of tower heights (nested lists or a numpy array) and return it as int64.
+
+    Entries must be integers (a float is accepted only if it is integral and finite, bools
+    never); rows must have equal length; sizes and heights within the module limits. Raises
+    TermesInputError with a one-line message naming the first offending row or entry.
+    O(rows * cols).
+    """
+    if isinstance(obj, np.ndarray):
+        if obj.ndim != 2:
+            raise TermesInputError(f'must be a 2-D matrix, got {obj.ndim} dimensions')
+        if obj.dtype.kind not in 'iuf':
+            raise TermesInputError(f'entries must be integers, got dtype {obj.dtype}')
+        _check_size(*obj.shape)
+        obj = obj.tolist()
+    if obj is None or (isinstance(obj, (list, tuple)) and not obj):
+        raise TermesInputError('the matrix is empty')
+    rows_ok = isinstance(obj, (list, tuple)) and all(isinstance(r, (list, tuple)) for r in obj)
+    if not rows_ok:
+        raise TermesInputError('must be a matrix: a list of rows of integers')
+    width = len(obj[0])
+    _check_size(len(obj), width)
+    for r, row in enumerate(obj):
+        if len(row) != width:
+            raise TermesInputError(
+                f'ragged rows: row {r} has {len(row)} entries, row 0 has {width}')
+    heights = [[_height(v, r, c) for c, v in enumerate(row)] for r, row in enumerate(obj)]
+    return np.array(heights, dtype=np.int64)
+
+
+def _check_size(rows: int, cols: int) -> None:
+    if rows == 0 or cols == 0:
+        raise TermesInputError('the matrix is empty')
+    if rows > MAX_SIDE or cols > MAX_SIDE:
+        raise TermesInputError(
+            f'the matrix is {rows}x{cols} cells; at most {MAX_SIDE}x{MAX_SIDE} are allowed')
+
+
+def _height(value: Any, r: int, c: int) -> int:
+    where = f'entry [{r}, {c}]'
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, Real):
+        raise TermesInputError(f'{where} is {_show(value)}, not an integer')
+    if not isinstance(value, Integral):
+        if not math.isfinite(value) or value != int(value):
+            raise TermesInputError(f'{where} is {_show(value)}, not an integer')
+        value = int(value)
+    if value < 0:
+        raise TermesInputError(f'{where} is {value}: heights cannot be negative')
+    if value > MAX_HEIGHT:
+        raise TermesInputError(f'{where} is {_show(value)}; the maximum height is {MAX_HEIGHT}')
+    return int(value)
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 20 else text[:17] + '...'
+
+
+# --- reading ---------------------------------------------------------------------------------
+
+def _parse_tokens(rows: list[list[str]]) -> list[list[int]]:
+    """Turn the text tokens of a ``.txt`` or ``.csv`` file into integers (no floats in text)."""
+    out = []
+    for r, row in enumerate(rows):
+        values = []
+        for c, token in enumerate(row):
+            try:
+                values.append(int(token))
+            except ValueError:
+                why = (f'the maximum height is {MAX_HEIGHT}' if token.lstrip('+-').isdigit()
+                       else 'not an integer')
+                raise TermesInputError(f'entry [{r}, {c}] is {_show(token)}, {why}') from None
+        out.append(values)
+    return out
+
+
+def _parse_txt(text: str) -> Any:
+    rows = [line.split('#', 1)[0].split() for line in text.splitlines()]
+    return _parse_tokens([row for row in rows if row])
+
+
+def _parse_csv(text: str) -> Any:
+    lines = [line for line in text.splitlines()
+             if line.strip() and not line.lstrip().startswith('#')]
+    try:
+        rows = [[cell.strip() for cell in row] for row in csv.reader(lines)]
+    except csv.Error as exc:
+        raise TermesInputError(f'not valid CSV: {exc}') from None
+    return _parse_tokens(rows)
+
+
+def _unwrap(data: Any) -> Any:
+    if isinstance(data, dict):
+        if 'heights' not in data:
+            raise TermesInputError('an object needs a "heights" key')
+        return data['heights']
+    return data
+
+
+def _parse_json(text: str) -> Any:
+    try:
+        return _unwrap(json.loads(text))
+    except json.JSONDecodeError as exc:
+        raise TermesInputError(f'not JSON: {exc.msg} at line {exc.lineno}') from None
+    except (ValueError, RecursionError) as exc:
+        raise TermesInputError(f'not usable JSON: {_first_line(exc)}') from None
+
+
+def _parse_yaml(text: str) -> Any:
+    try:
+        return _unwrap(yaml.safe_load(text))
+    except yaml.YAMLError as exc:
+        raise TermesInputError(f'not YAML: {_first_line(exc)}') from None
+    except (ValueError, RecursionError) as exc:
+        raise TermesInputError(f'not usable YAML: {_first_line(exc)}') from None
+
+
+def _first_line(exc: BaseException) -> str:
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    return lines[0] if lines else type(exc).__name__
+
+
+_TEXT_READERS: dict[str, Callable[[str], Any]] = {
+    '.txt': _parse_txt,
+    '.csv': _parse_csv,
+    '.json': _parse_json,
+    '.yaml': _parse_yaml,
+    '.yml': _parse_yaml,
+}
+FORMATS = tuple(_TEXT_READERS) + ('.npy',)
+"""Supported file extensions."""
+
+
+def _read_npy(path: Path) -> np.ndarray:
+    # Memory-mapping checks the header against the file size before anything is allocated, and
+    # refuses object arrays, so a hostile header can make us neither allocate nor unpickle.
+    try:
+        mapped = np.load(path, mmap_mode='r', allow_pickle=False)
+    except (ValueError, EOFError, TypeError) as exc:
+        raise TermesInputError(f'not a usable .npy array: {_first_line(exc)}') from None
+    if mapped.ndim == 2:
+        _check_size(*mapped.shape)
+    return validate_structure(np.array(mapped))
+
+
+def _read_text(path: Path) -> str:
+    with path.open('rb') as stream:
+        data = stream.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:
+        raise TermesInputError(f'larger than {MAX_FILE_BYTES} bytes')
+    try:
+        return data.decode('utf-8')
+    except UnicodeDecodeError:
+        raise TermesInputError('not UTF-8 text') from None
+
+
+def read_structure(path: str | Path) -> np.ndarray:
+    """Read and validate a structure file; the format comes from the extension.
+
+    Every problem (unreadable, too large, not UTF-8, unparsable, invalid matrix) raises a
+    one-line TermesInputError that starts with the file name.
+    """
+    path = Path(path)
+    ext = path.suffix.lower()
+    try:
+        if ext not in FORMATS:
+            raise TermesInputError(f'unsupported format {ext or "(no extension)"!r}; use one of '
+                                   + ', '.join(FORMATS))
+        if ext == '.npy':
+            return _read_npy(path)
+        return validate_structure(_TEXT_READERS[ext](_read_text(path)))
+    except OSError as exc:
+        raise TermesInputError(f'cannot read structure {path}: '
+                               f'{exc.strerror or _first_line(exc)}') from None
+    except TermesInputError as exc:
+        raise TermesInputError(f'structure {path}: {exc}') from None
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in structures, sorted."""
+    return sorted(p.stem for p in STRUCTURES_DIR.glob('*.txt'))
+
+
+def load_structure(source: str | Path) -> np.ndarray:
+    """A structure from a file path (any supported format) or the name of a built-in one.
+
+    A source with a supported extension is a path; otherwise a built-in name is tried first.
+    """
+    source = str(source)
+    if Path(source).suffix.lower() in FORMATS:
+        return read_structure(source)
+    if source in builtin_names():
+        return read_structure(STRUCTURES_DIR / f'{source}.txt')
+    if Path(source).exists():
+        return read_structure(source)
+    raise TermesInputError(f'unknown structure {source!r}: not a file, not a built-in name '
+                           f'({", ".join(builtin_names())})')
+
+
+# --- writing ---------------------------------------------------------------------------------
+
+def _format_txt(heights: np.ndarray, comment: str | None) -> str:
+    width = len(str(int(heights.max())))
+    head = ''.join(f'# {line}\n' if line else '#\n' for line in (comment or '').splitlines())
+    rows = '\n'.join(' '.join(f'{v:>{width}d}' for v in row) for row in heights.tolist())
+    return head + rows + '\n'
+
+
+def _format_csv(heights: np.ndarray, comment: str | None) -> str:
+    out = io.StringIO()
+    out.write(''.join(f'# {line}\n' for line in (comment or '').splitlines()))
+    csv.writer(out, lineterminator='\n').writerows(heights.tolist())
+    return out.getvalue()
+
+
+def _format_json(heights: np.ndarray, comment: str | None) -> str:
+    head = f'"comment": {json.dumps(comment)},\n ' if comment else ''
+    rows = ',\n  '.join(json.dumps(row) for row in heights.tolist())
+    return '{' + head + '"heights": [\n  ' + rows + '\n]}\n'
+
+
+def _format_yaml(heights: np.ndarray, comment: str | None) -> str:
+    head = ''.join(f'# {line}\n' for line in (comment or '').splitlines())
+    return head + 'heights:\n' + ''.join(f'- {row}\n' for row in heights.tolist())
+
+
+_WRITERS: dict[str, Callable[[np.ndarray, str | None], str]] = {
+    '.txt': _format_txt,
+    '.csv': _format_csv,
+    '.json': _format_json,
+    '.yaml': _format_yaml,
+    '.yml': _format_yaml,
+}
+
+
+def save_structure(heights: Any, path: str | Path, comment: str | None = None) -> None:
+    """Validate ``heights`` and write it to ``path`` in the format of its extension.
+
+    ``comment`` (may span lines) goes into header comments for text formats, a ``comment`` key
+    for JSON, and is dropped for ``.npy``.
+    """
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in FORMATS:
+        raise TermesInputError(f'cannot write {path}: unsupported format {ext!r}')
+    array = validate_structure(heights)
+    try:
+        if ext == '.npy':
+            np.save(path, array)
+        else:
+            path.write_text(_WRITERS[ext](array, comment))
+    except OSError as exc:
+        raise TermesInputError(f'cannot write {path}: {exc.strerror or _first_line(exc)}') \
+            from None
+
+
+def describe(heights: np.ndarray) -> str:
+    """One line: size, maximum height and number of blocks."""
+    rows, cols = heights.shape
+    return f'{rows}x{cols} cells, max height {int(heights.max())}, {int(heights.sum())} blocks'
 
 
 def random_structure(rows: int, cols: int, max_height: int, p_empty: float,
