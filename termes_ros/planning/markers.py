@@ -1,0 +1,325 @@
+"""The inner loop: markers of every node by dynamic programming on a rooted tree.
+
+A node's *plan* is its list of markers (heights at the wave boundaries of its own local clock,
+from 0 to its target) plus, for every local wave, what it demands of its parent. Plans are built
+bottom-up; a child's plan is placed on its parent's clock at an even delay (the delayed subtree
+waits at height 0). The conditions that make level-order execution of a wave legal (planning.md
+section 4) are, for an active node N with parent P in wave i:
+
+- S1  ``lo(P) <= lo(N)``
+- S2  ``hi(P) >= hi(N) - 1``
+- S2' ``hi(P) <= hi(N) + 1`` when a proper descendant of N changes at level ``hi(N) + 2`` or more
+- S3  ``hi(root) <= 1`` (the ground is a virtual parent at 0).
+
+So a child summarises each wave as ``(L, A, B, top)``: the parent's low end must be at most L,
+its high end in ``[A, B]``, and ``top`` is the highest level at which anything in the child's
+subtree changes (for the parent's own S2'). The parent merges its placed children (min, max,
+min, max) and solves a 1-D DP over waves and heights for its own markers.
+
+Per node: child placement is greedy (longest child plan first, smallest even delay that keeps
+the parent feasible, checked by interval propagation in O(K)); then the exact DP costs
+O(K * Hmax) for K waves. A node's plan depends only on its target and its children's plans, so
+the local search re-solves one changed subtree and its ancestors (:class:`TreeDP`).
+
+Score (the seed's Compute-Tree-Score) = sum over nodes of sum |marker changes| = steps.
+"""
+
+from __future__ import annotations
+
+from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.trees import RootedTree
+
+INF = 1 << 30
+
+
+class NodePlan:
+    """One node's solved plan on its local clock.
+
+    ``m``: markers ``m[0..K]`` (``m[0] == 0``, ``m[K]`` the target); ``req[j]`` for ``j = 1..K``:
+    ``None`` when the subtree is idle in wave j, else ``(L, A, B, top)`` (see module doc);
+    ``cost``: the node's own ``sum |m[j] - m[j-1]|``; ``delays``: ``(child, delay)`` pairs.
+    """
+
+    __slots__ = ('m', 'req', 'cost', 'delays')
+
+    def __init__(self, m: list[int], req: list, cost: int,
+                 delays: list[tuple[int, int]]) -> None:
+        self.m = m
+        self.req = req
+        self.cost = cost
+        self.delays = delays
+
+    @property
+    def waves(self) -> int:
+        """Length K of the local plan."""
+        return len(self.m) - 1
+
+    def same_summary(self, other: NodePlan | None) -> bool:
+        """Whether the parent would see no difference (same demands per wave)."""
+        return other is not None and self.req == other.req
+
+
+def _feasible(lo_b: list[int], a_b: list[int], b_b: list[int], k: int, cap: int) -> bool:
+    """Whether markers exist for waves 1..k under merged bounds (interval propagation, O(k))."""
+    s1 = s2 = 0
+    for j in range(1, k + 1):
+        if j & 1:
+            if s1 > lo_b[j] or s1 > s2:
+                return False
+            a = a_b[j]
+            if a > s1:
+                s1 = a
+            b = b_b[j]
+            s2 = cap if b > cap else b
+            if s1 > s2:
+                return False
+        else:
+            a = a_b[j]
+            if a > s1:
+                s1 = a
+            b = b_b[j]
+            if b < s2:
+                s2 = b
+            if s1 > s2:
+                return False
+            lo = lo_b[j]
+            if lo < s2:
+                s2 = lo
+            if s2 < 0:
+                return False
+            s1 = 0
+    return True
+
+
+def _merge(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int) -> None:
+    """Merge ``kid``'s demands, delayed by ``d`` waves, into ``bounds`` (extending them)."""
+    lo_b, a_b, b_b, top_b, act = bounds
+    need = d + kid.waves + 1
+    grow = need - len(lo_b)
+    if grow > 0:
+        lo_b.extend([INF] * grow)
+        a_b.extend([-1] * grow)
+        b_b.extend([INF] * grow)
+        top_b.extend([-1] * grow)
+        act.extend([False] * grow)
+    req = kid.req
+    for j in range(1, kid.waves + 1):
+        r = req[j]
+        if r is None:
+            continue
+        w = j + d
+        act[w] = True
+        if r[0] < lo_b[w]:
+            lo_b[w] = r[0]
+        if r[1] > a_b[w]:
+            a_b[w] = r[1]
+        if r[2] < b_b[w]:
+            b_b[w] = r[2]
+        if r[3] > top_b[w]:
+            top_b[w] = r[3]
+
+
+def _trial(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int,
+           cap: int) -> bool:
+    """Whether the parent stays feasible with ``kid`` placed at delay ``d``."""
+    trial = tuple(list(x) for x in bounds)
+    _merge(trial, kid, d)
+    return _feasible(trial[0], trial[1], trial[2], len(trial[0]) - 1, cap)
+
+
+def _markers_dp(lo_b: list[int], a_b: list[int], b_b: list[int], target: int,
+                cap: int) -> list[int] | None:
+    """Cheapest markers ``m[0..K']`` under the bounds, ``K' in {K, K+1, K+2}``; None if none.
+
+    Minimises the total ascent (``sum |changes| = 2 * ascent - target``) by a DP over waves
+    and heights ``0..cap``; ties prefer the shortest plan, then the smallest change per wave.
+    """
+    k = len(lo_b) - 1
+    f = [INF] * (cap + 1)
+    f[0] = 0
+    table = [f]
+    s1 = s2 = 0
+    best_k, best = -1, INF
+    for j in range(1, k + 3):
+        lo, a, b = (lo_b[j], a_b[j], b_b[j]) if j <= k else (INF, -1, INF)
+        g = [INF] * (cap + 1)
+        if j & 1:
+            e = min(s2, lo)
+            low = max(a, s1)
+            high = min(b, cap)
+            if s1 > e or low > high:
+                return None
+            run = INF
+            for h in range(s1, high + 1):
+                if h <= e:
+                    x = f[h] - h
+                    if x < run:
+                        run = x
+                if h >= low:
+                    g[h] = run + h
+            s1, s2 = low, high
+        else:
+            ha = max(s1, a)
+            hb = min(s2, b)
+            top = min(lo, hb)
+            if ha > hb or top < 0:
+                return None
+            run = INF
+            for h in range(hb, -1, -1):
+                if h >= ha:
+                    x = f[h]
+                    if x < run:
+                        run = x
+                if h <= top:
+                    g[h] = run
+            s1, s2 = 0, top
+        f = g
+        table.append(f)
+        if j >= k and s1 <= target <= s2 and f[target] < best:
+            best_k, best = j, f[target]
+    if best_k < 0:
+        return None
+    return _backtrack(table, lo_b, a_b, best_k, target)
+
+
+def _backtrack(table: list[list[int]], lo_b: list[int], a_b: list[int], kk: int,
+               target: int) -> list[int]:
+    """Markers of a cheapest plan ending at ``target`` after ``kk`` waves, from the DP table."""
+    k = len(lo_b) - 1
+    m = [0] * (kk + 1)
+    h = target
+    m[kk] = h
+    for j in range(kk, 0, -1):
+        prev, cur = table[j - 1], table[j][h]
+        if j & 1:
+            hp = min(h, lo_b[j] if j <= k else INF)
+            while prev[hp] - hp + h != cur:
+                hp -= 1
+        else:
+            hp = max(h, a_b[j] if j <= k else -1)
+            while prev[hp] != cur:
+                hp += 1
+        m[j - 1] = h = hp
+    return m
+
+
+def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodePlan | None:
+    """Plan of one node from its non-idle children's plans; None if the whole subtree is idle.
+
+    ``cap`` bounds the node's height (1 for the root: S3). TermesInputError when no markers
+    exist (only possible at the root: the padding is too small for the ramps).
+    """
+    if not kids:
+        if target == 0:
+            return None
+        if target > cap:
+            raise TermesInputError('the entry cell cannot reach its target height')
+        return NodePlan([0, target], [None, (0, target - 1, INF, target - 1)], target, [])
+    kids = sorted(kids, key=lambda ck: (-ck[1].waves, ck[0]))
+    bounds: tuple[list, list, list, list, list] = ([INF], [-1], [INF], [-1], [False])
+    delays = []
+    for child, kid in kids:
+        d = 0
+        while not _trial(bounds, kid, d, cap):
+            d += 2
+            if d > len(bounds[0]) + 1:
+                raise TermesInputError('padding too small: no ramp reaches the entry cell')
+        _merge(bounds, kid, d)
+        delays.append((child, d))
+    lo_b, a_b, b_b, top_b, act = bounds
+    m = _markers_dp(lo_b, a_b, b_b, target, cap)
+    if m is None:
+        raise TermesInputError('padding too small: no ramp reaches the entry cell')
+    k = len(lo_b) - 1
+    req: list = [None] * len(m)
+    cost = 0
+    for j in range(1, len(m)):
+        x, y = m[j - 1], m[j]
+        lo, hi = (x, y) if x <= y else (y, x)
+        cost += hi - lo
+        below = top_b[j] if j <= k else -1
+        if lo == hi and (j > k or not act[j]):
+            continue
+        top = hi - 1 if lo < hi and hi - 1 > below else below
+        req[j] = (lo, hi - 1, hi + 1 if below >= hi + 2 else INF, top)
+    return NodePlan(m, req, cost, delays)
+
+
+class TreeDP:
+    """Node plans of a whole tree, re-solvable one subtree at a time.
+
+    ``children`` is owned by the caller (the local search edits it); ``resolve`` recomputes the
+    given nodes and their ancestors bottom-up and stops climbing where a plan's demands on its
+    parent did not change.
+    """
+
+    def __init__(self, target: list[int], parent: list[int], root: int) -> None:
+        self.target = target
+        self.parent = list(parent)
+        self.root = root
+        self.cap = max(target)
+        self.children: list[list[int]] = [[] for _ in parent]
+        for v, p in enumerate(parent):
+            if p >= 0:
+                self.children[p].append(v)
+        self.plans: list[NodePlan | None] = [None] * len(parent)
+        self.score = 0
+        for v in reversed(RootedTree(self.parent, root).preorder):
+            self.plans[v] = self._solve(v)
+            self.score += self._cost(v)
+
+    def _cost(self, v: int) -> int:
+        p = self.plans[v]
+        return 0 if p is None else p.cost
+
+    def _solve(self, v: int) -> NodePlan | None:
+        plans = self.plans
+        kids = [(c, plans[c]) for c in self.children[v] if plans[c] is not None]
+        cap = 1 if v == self.root else self.cap
+        return solve_node(self.target[v], kids, cap)
+
+    def resolve(self, nodes: list[int], depth: list[int]) -> None:
+        """Re-solve ``nodes`` (their children changed) and, as needed, their ancestors."""
+        pending = set(nodes)
+        while pending:
+            v = max(pending, key=depth.__getitem__)
+            pending.discard(v)
+            old = self.plans[v]
+            new = self._solve(v)
+            self.plans[v] = new
+            self.score += (0 if new is None else new.cost) - (0 if old is None else old.cost)
+            same = new.same_summary(old) if new is not None else old is None
+            p = self.parent[v]
+            if not same and p >= 0:
+                pending.add(p)
+
+    def global_markers(self) -> list[list[int]]:
+        """Markers of every node on the global clock (all lists of length waves + 1)."""
+        n = len(self.parent)
+        root_plan = self.plans[self.root]
+        waves = 0 if root_plan is None else root_plan.waves
+        out = [[0] * (waves + 1) for _ in range(n)]
+        offset = [0] * n
+        stack = [self.root]
+        while stack:
+            v = stack.pop()
+            plan = self.plans[v]
+            if plan is None:
+                continue
+            off = offset[v]
+            t = self.target[v]
+            out[v] = [0] * off + plan.m + [t] * (waves - off - plan.waves)
+            for c, d in plan.delays:
+                offset[c] = off + d
+                stack.append(c)
+        return out
+
+
+def solve_markers(tree: RootedTree, target_flat: list[int]) -> list[list[int]]:
+    """Markers of every node at the global wave boundaries (see :class:`TreeDP`)."""
+    return TreeDP(target_flat, tree.parent, tree.root).global_markers()
+
+
+def tree_score(tree: RootedTree, target_flat: list[int]) -> int:
+    """Compute-Tree-Score: sum over nodes of sum |marker changes| (= number of steps)."""
+    return TreeDP(target_flat, tree.parent, tree.root).score

@@ -1,0 +1,228 @@
+"""Spanning trees of the workspace graph (the planner's outer loop) and rooted-tree helpers.
+
+Tree kinds (``build_tree``):
+
+- ``mst``: minimum spanning tree, edge weight ``|H(u) - H(v)|`` on the padded target, ties
+  broken at random (seeded).
+- ``rbr``: row by row; every row is a horizontal path and the rows hang off column 0.
+- ``rmst``: reweighted MST (our design, the paper's weights are unpublished). Kruskal with the
+  key ``(|H(u) - H(v)|, -min(H(u), H(v)), random)``: among edges of equal height difference it
+  takes the ones between taller cells first. Effect: flat plateaus and tall neighbours are joined
+  to each other before anything is hung on the low ground, so a tall tower's tree path runs
+  down through its tallest neighbours, which then serve as the ramp it needs, and in the empty
+  region the tree grows outwards from the towers (wide, shallow subtrees next to each tower
+  rather than MST's random zero-weight paths). Measured by ``termes bench trees``.
+- ``bfs``: breadth-first tree from the root, neighbour order shuffled (seeded).
+- ``random``: uniform random spanning tree (Wilson's algorithm, seeded).
+
+Every tree is rooted at a border cell of the padded grid (the corner by default): the entry.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from functools import cached_property
+import random
+
+import numpy as np
+
+from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.workspace import Workspace
+
+TREE_KINDS = ('mst', 'rbr', 'rmst', 'bfs', 'random')
+
+
+class RootedTree:
+    """A spanning tree given by ``parent`` (``parent[root] == -1``) on node ids ``0..n-1``."""
+
+    def __init__(self, parent: list[int], root: int) -> None:
+        if parent[root] != -1:
+            raise ValueError('parent[root] must be -1')
+        self.parent = list(parent)
+        self.root = root
+        self.n = len(parent)
+
+    @cached_property
+    def children(self) -> list[list[int]]:
+        """Children of every node, in increasing id order."""
+        ch: list[list[int]] = [[] for _ in range(self.n)]
+        for v, p in enumerate(self.parent):
+            if p >= 0:
+                ch[p].append(v)
+        return ch
+
+    @cached_property
+    def preorder(self) -> list[int]:
+        """Nodes in depth-first pre-order from the root (parents before children)."""
+        children = self.children
+        out = []
+        stack = [self.root]
+        while stack:
+            v = stack.pop()
+            out.append(v)
+            stack.extend(reversed(children[v]))
+        if len(out) != self.n:
+            raise ValueError('parent array is not a tree spanning every node')
+        return out
+
+    @cached_property
+    def depth(self) -> list[int]:
+        """Number of edges between each node and the root."""
+        d = [0] * self.n
+        parent = self.parent
+        for v in self.preorder[1:]:
+            d[v] = d[parent[v]] + 1
+        return d
+
+    @cached_property
+    def _interval(self) -> tuple[list[int], list[int]]:
+        """Pre-order index of every node and one past the last index of its subtree."""
+        tin = [0] * self.n
+        for k, v in enumerate(self.preorder):
+            tin[v] = k
+        size = [1] * self.n
+        parent = self.parent
+        for v in reversed(self.preorder[1:]):
+            size[parent[v]] += size[v]
+        return tin, [tin[v] + size[v] for v in range(self.n)]
+
+    def is_ancestor(self, a: int, b: int) -> bool:
+        """Whether ``a`` is a proper ancestor of ``b``."""
+        tin, tout = self._interval
+        return a != b and tin[a] <= tin[b] < tout[a]
+
+    def path_from_root(self, i: int) -> list[int]:
+        """Nodes from the root down to ``i``, both included."""
+        out = []
+        while i != -1:
+            out.append(i)
+            i = self.parent[i]
+        out.reverse()
+        return out
+
+    def edges(self) -> list[tuple[int, int]]:
+        """Tree edges as ``(min, max)`` pairs."""
+        return [(min(v, p), max(v, p)) for v, p in enumerate(self.parent) if p >= 0]
+
+
+def orient(n: int, edges: list[tuple[int, int]], root: int) -> RootedTree:
+    """Root an undirected spanning tree given by its edges at ``root``. O(n)."""
+    adj: list[list[int]] = [[] for _ in range(n)]
+    for a, b in edges:
+        adj[a].append(b)
+        adj[b].append(a)
+    parent = [-2] * n
+    parent[root] = -1
+    queue = deque([root])
+    while queue:
+        v = queue.popleft()
+        for w in adj[v]:
+            if parent[w] == -2:
+                parent[w] = v
+                queue.append(w)
+    if -2 in parent:
+        raise ValueError('edges do not span the graph')
+    return RootedTree(parent, root)
+
+
+def kruskal(n: int, edges: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """Edges of a spanning forest taken greedily in the given order (union-find). O(E a(n))."""
+    uf = list(range(n))
+
+    def find(x: int) -> int:
+        while uf[x] != x:
+            uf[x] = uf[uf[x]]
+            x = uf[x]
+        return x
+
+    out = []
+    for a, b in edges:
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            uf[ra] = rb
+            out.append((a, b))
+            if len(out) == n - 1:
+                break
+    return out
+
+
+def _sorted_edges(ws: Workspace, rng: np.random.Generator,
+                  reweight: bool) -> list[tuple[int, int]]:
+    """Grid edges sorted by the MST (or RMST) key, random order among equal keys."""
+    edges = ws.edges
+    h = np.asarray(ws.target_flat, dtype=np.int64)
+    a = np.fromiter((e[0] for e in edges), dtype=np.int64, count=len(edges))
+    b = np.fromiter((e[1] for e in edges), dtype=np.int64, count=len(edges))
+    keys = [rng.random(len(edges))]
+    if reweight:
+        keys.append(-np.minimum(h[a], h[b]))
+    keys.append(np.abs(h[a] - h[b]))
+    order = np.lexsort(keys)
+    return [edges[k] for k in order]
+
+
+def _rbr_edges(ws: Workspace) -> list[tuple[int, int]]:
+    cols = ws.cols
+    out = [(r * cols + c - 1, r * cols + c) for r in range(ws.rows) for c in range(1, cols)]
+    out += [((r - 1) * cols, r * cols) for r in range(1, ws.rows)]
+    return out
+
+
+def _bfs_edges(ws: Workspace, root: int, rng: random.Random) -> list[tuple[int, int]]:
+    seen = [False] * ws.n
+    seen[root] = True
+    queue = deque([root])
+    out = []
+    while queue:
+        v = queue.popleft()
+        nbrs = ws.neighbors(v)
+        rng.shuffle(nbrs)
+        for w in nbrs:
+            if not seen[w]:
+                seen[w] = True
+                out.append((v, w))
+                queue.append(w)
+    return out
+
+
+def _wilson_edges(ws: Workspace, root: int, rng: random.Random) -> list[tuple[int, int]]:
+    """Uniform random spanning tree by loop-erased random walks (Wilson). Expected O(n log n)."""
+    in_tree = [False] * ws.n
+    in_tree[root] = True
+    nxt = [-1] * ws.n
+    out = []
+    for start in range(ws.n):
+        v = start
+        while not in_tree[v]:
+            nxt[v] = rng.choice(ws.neighbors(v))
+            v = nxt[v]
+        v = start
+        while not in_tree[v]:
+            in_tree[v] = True
+            out.append((v, nxt[v]))
+            v = nxt[v]
+    return out
+
+
+def build_tree(ws: Workspace, kind: str = 'mst', seed: int = 0,
+               root: tuple[int, int] | int | None = None) -> RootedTree:
+    """A spanning tree of ``ws`` of the given kind, rooted at ``root`` (a border cell or id).
+
+    Every random choice comes from ``seed``. TermesInputError for an unknown kind or a root off
+    the border.
+    """
+    if isinstance(root, (int, np.integer)):
+        root = ws.cell_of(int(root))
+    root_id = ws.root_id(root)
+    if kind in ('mst', 'rmst'):
+        rng = np.random.default_rng(seed)
+        edges = kruskal(ws.n, _sorted_edges(ws, rng, reweight=kind == 'rmst'))
+    elif kind == 'rbr':
+        edges = _rbr_edges(ws)
+    elif kind == 'bfs':
+        edges = _bfs_edges(ws, root_id, random.Random(seed))
+    elif kind == 'random':
+        edges = _wilson_edges(ws, root_id, random.Random(seed))
+    else:
+        raise TermesInputError(f'unknown tree kind {kind!r} (choose from {", ".join(TREE_KINDS)})')
+    return orient(ws.n, edges, root_id)
