@@ -111,9 +111,11 @@ def _parse_tokens(rows: list[list[str]]) -> list[list[int]]:
             try:
                 values.append(int(token))
             except ValueError:
-                why = (f'the maximum height is {MAX_HEIGHT}' if token.lstrip('+-').isdigit()
-                       else 'not an integer')
-                raise TermesInputError(f'entry [{r}, {c}] is {_show(token)}, {why}') from None
+                where = f'entry [{r}, {c}]'
+                if token.lstrip('+-').isdigit():
+                    raise TermesInputError(f'{where} has {len(token)} digits; the maximum height '
+                                           f'is {MAX_HEIGHT}') from None
+                raise TermesInputError(f'{where} is {_show(token)}, not an integer') from None
         out.append(values)
     return out
 
@@ -143,20 +145,22 @@ def _unwrap(data: Any) -> Any:
 
 def _parse_json(text: str) -> Any:
     try:
-        return _unwrap(json.loads(text))
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise TermesInputError(f'not JSON: {exc.msg} at line {exc.lineno}') from None
     except (ValueError, RecursionError) as exc:
         raise TermesInputError(f'not usable JSON: {_first_line(exc)}') from None
+    return _unwrap(data)
 
 
 def _parse_yaml(text: str) -> Any:
     try:
-        return _unwrap(yaml.safe_load(text))
+        data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise TermesInputError(f'not YAML: {_first_line(exc)}') from None
     except (ValueError, RecursionError) as exc:
         raise TermesInputError(f'not usable YAML: {_first_line(exc)}') from None
+    return _unwrap(data)
 
 
 def _first_line(exc: BaseException) -> str:
