@@ -175,10 +175,10 @@ def test_simulate_steps_from_a_given_grid_does_not_modify_it():
 # --- tampered planner output --------------------------------------------------------------------
 
 @pytest.fixture(scope='module')
-def castle_plan() -> Plan:
+def built_plan() -> Plan:
     planner = pytest.importorskip('termes_ros.planning.planner')
     from termes_ros.planning.structure import load_structure
-    plan = planner.make_plan(load_structure('castle'))
+    plan = planner.make_plan(load_structure('taj_mahal'))
     assert simulate(plan).ok
     return plan
 
@@ -187,18 +187,18 @@ def tampered(plan: Plan, steps: list[Step]) -> Plan:
     return dataclasses.replace(plan, steps=steps)
 
 
-def test_deleting_any_step_is_caught(castle_plan):
-    n = len(castle_plan.steps)
+def test_deleting_any_step_is_caught(built_plan):
+    n = len(built_plan.steps)
     for i in range(0, n, max(1, n // 25)):
-        steps = castle_plan.steps[:i] + castle_plan.steps[i + 1:]
-        assert not simulate(tampered(castle_plan, steps)).ok, f'deleting step {i}'
+        steps = built_plan.steps[:i] + built_plan.steps[i + 1:]
+        assert not simulate(tampered(built_plan, steps)).ok, f'deleting step {i}'
 
 
-def test_postponing_a_step_past_a_robot_standing_on_its_cell_is_caught(castle_plan):
+def test_postponing_a_step_past_a_robot_standing_on_its_cell_is_caught(built_plan):
     # Step i changes cell X; j is the next step that involves X at all. If the robot of step j
     # stands on X, moving step i just after j changes that robot's height by one and nothing
     # else step j sees, so its drop or pickup must become illegal.
-    steps = castle_plan.steps
+    steps = built_plan.steps
     cases = 0
     for i, first in enumerate(steps):
         j = next((j for j in range(i + 1, len(steps))
@@ -206,15 +206,15 @@ def test_postponing_a_step_past_a_robot_standing_on_its_cell_is_caught(castle_pl
         if j is None or not steps[j].path or steps[j].path[-1] != first.cell:
             continue
         moved = steps[:i] + steps[i + 1:j + 1] + [first] + steps[j + 1:]
-        result = simulate(tampered(castle_plan, moved))
+        result = simulate(tampered(built_plan, moved))
         assert not result.ok and result.step_id in (steps[j].id, first.id), f'postponing {i}'
         cases += 1
     assert cases > 10
 
 
-def test_altering_a_step_is_caught(castle_plan):
-    steps = castle_plan.steps
-    rows, cols = castle_plan.shape
+def test_altering_a_step_is_caught(built_plan):
+    steps = built_plan.steps
+    rows, cols = built_plan.shape
     for i in range(0, len(steps), max(1, len(steps) // 10)):
         s = steps[i]
         flipped = dataclasses.replace(s, op='remove' if s.op == 'add' else 'add')
@@ -222,4 +222,4 @@ def test_altering_a_step_is_caught(castle_plan):
         shortcut = dataclasses.replace(s, path=s.path[:-1]) if len(s.path) > 1 else moved
         for bad in (flipped, moved, shortcut):
             altered = steps[:i] + [bad] + steps[i + 1:]
-            assert not simulate(tampered(castle_plan, altered)).ok, f'altered step {i}: {bad}'
+            assert not simulate(tampered(built_plan, altered)).ok, f'altered step {i}: {bad}'
