@@ -1,0 +1,33 @@
+"""``termes check PLAN``: replay a plan by the physics and print a one-line verdict.
+
+Exit code 0 if the plan is valid, 1 if it is physically invalid (the first illegal action is
+printed), 2 if the file is not a well-formed ``termes-plan/1`` plan.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from termes_ros.planning.plan import read_plan
+from termes_ros.planning.simulate import simulate
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``check`` verb."""
+    parser = subparsers.add_parser(
+        'check', help='check a plan file against the physics',
+        description=__doc__.splitlines()[0].split(': ', 1)[1])
+    parser.add_argument('plan', metavar='PLAN', help='a termes-plan/1 JSON file')
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Simulate the plan; 0 if valid, 1 if not (TermesInputError for a malformed file)."""
+    plan = read_plan(args.plan)
+    result = simulate(plan)
+    if result.ok:
+        print(f'valid: {result.steps_done} steps in {plan.waves} waves build the '
+              f'{plan.blocks} blocks of the target')
+        return 0
+    print(f'invalid: {result.error}')
+    return 1
