@@ -1,0 +1,8 @@
+# One batch of consecutive plan steps that robots may execute together.
+std_msgs/Header header
+# Content hash of the plan these steps come from.
+string plan_id
+# Position of this batch among the plan's batches (0-based), and how many there are.
+uint32 index
+uint32 count
+termes_msgs/Step[] steps
