@@ -1,0 +1,191 @@
+"""Multi-robot schedules of a sequential plan: the seed's paper rules and the DAG rules.
+
+Paper rules (the seed, section 3). The plan is cut into consecutive batches. A batch starting at
+step ``s`` takes ``s, s+1, ...`` and stops before the first step that (a) is in another wave than
+``s``, (b) would exceed the number of robots, or (c) depends on a step already in the batch: a
+step on node ``n2`` depends on an earlier step on ``n1`` when ``n1`` is an ancestor of ``n2`` in
+the plan's tree (its ``parent`` rows). A node counts as its own ancestor: the seed calls the
+relation *causal dependency for the precondition*, and a second block on the same node has the
+first one as its precondition (it needs the height the first one made), so two steps on one node
+never share a batch.
+
+Paper time model. Within a batch robot ``r`` takes the step with the ``r``-th longest path
+(ties in plan order) and starts ``r`` time units after the batch starts, so the robots pass the
+single entry one per time unit, the longest path first; the next batch starts when the last robot
+of this one is back at the reservoir (the barrier). Steps last ``2 len(path) + 2`` units
+(:mod:`termes_ros.planning.timing`). The seed ignores collisions, so paper schedules are refereed
+with ``collisions=False``: only the heights each move and block operation meets at its time.
+
+DAG rules (ours): see :mod:`termes_ros.planning.dag`: real dependencies, no wave barrier,
+collision-free list scheduling; refereed with collisions on.
+
+Output: the plan (``termes-plan/1``) plus ``robots``, ``rules``, ``batches`` (paper rules only:
+step ids per batch, in order) and, on every step, ``robot``, ``start`` and ``end``; ``stats``
+gains ``makespan``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from termes_ros.planning.dag import dag_predecessors, list_schedule
+from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.plan import Plan
+from termes_ros.planning.timing import Timed, duration
+from termes_ros.planning.trees import RootedTree
+
+__all__ = ['PAPER', 'DAG', 'RULES', 'PlanIndex', 'plan_index', 'paper_batch_end',
+           'paper_batches', 'paper_timing', 'dag_predecessors', 'Schedule', 'make_schedule',
+           'schedule_to_plan', 'schedule_from_plan']
+
+PAPER = 'paper'
+DAG = 'dag'
+RULES = (PAPER, DAG)
+
+
+@dataclass(frozen=True)
+class PlanIndex:
+    """What the paper rules need of a plan, precomputed: per step its wave and tree node."""
+
+    tree: RootedTree
+    nodes: list[int]
+    waves: list[int]
+
+    def depends(self, earlier: int, later: int) -> bool:
+        """Rule (c): the earlier step's node is an ancestor of (or is) the later one's. O(1)."""
+        a, b = self.nodes[earlier], self.nodes[later]
+        return a == b or self.tree.is_ancestor(a, b)
+
+
+def plan_index(plan: Plan) -> PlanIndex:
+    """Index a plan for the paper rules; TermesInputError if its parent rows are no tree. O(n)."""
+    rows, cols = plan.shape
+    root = plan.entries[0]
+    parent = [-2] * (rows * cols)
+    parent[root[0] * cols + root[1]] = -1
+    for r, c, pr, pc in plan.parent:
+        if (r, c) == root:
+            raise TermesInputError(f'the root {list(root)} has a parent row')
+        parent[r * cols + c] = pr * cols + pc
+    if -2 in parent:
+        cell = divmod(parent.index(-2), cols)
+        raise TermesInputError(f'cell {list(cell)} is neither the root nor in a parent row')
+    tree = RootedTree(parent, root[0] * cols + root[1])
+    try:
+        tree.preorder
+    except ValueError:
+        raise TermesInputError('the parent rows do not form a tree rooted at the entry') from None
+    nodes = [s.cell[0] * cols + s.cell[1] for s in plan.steps]
+    return PlanIndex(tree, nodes, [s.wave for s in plan.steps])
+
+
+def paper_batch_end(index: PlanIndex, start: int, robots: int) -> int:
+    """One past the last step of the paper batch that starts at step ``start``. O(robots^2).
+
+    Pure and fast: the live coordinator calls it with the robots it has at that moment.
+    """
+    n = len(index.waves)
+    if not 0 <= start < n:
+        raise TermesInputError(f'batch start {start} is not a step of the plan (0..{n - 1})')
+    if robots < 1:
+        raise TermesInputError(f'robots must be at least 1, got {robots}')
+    wave = index.waves[start]
+    end = start + 1
+    while (end < n and end - start < robots and index.waves[end] == wave
+           and not any(index.depends(k, end) for k in range(start, end))):
+        end += 1
+    return end
+
+
+def paper_batches(plan: Plan, robots: int, index: PlanIndex | None = None) -> list[list[int]]:
+    """The whole plan cut into paper batches (lists of step ids). O(n robots^2)."""
+    index = index or plan_index(plan)
+    out = []
+    start = 0
+    while start < len(plan.steps):
+        end = paper_batch_end(index, start, robots)
+        out.append(list(range(start, end)))
+        start = end
+    return out
+
+
+def paper_timing(plan: Plan, batches: list[list[int]]) -> list[Timed]:
+    """Place paper batches in time (module docstring), one :class:`Timed` per step id."""
+    out: list[Timed | None] = [None] * len(plan.steps)
+    clock = 0
+    for batch in batches:
+        order = sorted(batch, key=lambda i: (-duration(plan.steps[i]), i))
+        end = clock
+        for rank, i in enumerate(order):
+            out[i] = Timed(i, rank, clock + rank)
+            end = max(end, clock + rank + duration(plan.steps[i]))
+        clock = end
+    return out  # type: ignore[return-value]
+
+
+@dataclass
+class Schedule:
+    """A plan placed on ``robots`` robots: one :class:`Timed` per step id, and the batches."""
+
+    rules: str
+    robots: int
+    timed: list[Timed]
+    batches: list[list[int]] | None
+    makespan: int
+
+    @property
+    def collisions(self) -> bool:
+        """Whether the rules avoid collisions (so whether the referee checks them)."""
+        return self.rules == DAG
+
+
+def _makespan(plan: Plan, timed: list[Timed]) -> int:
+    return max((t.start + duration(plan.steps[t.step]) for t in timed), default=0)
+
+
+def make_schedule(plan: Plan, robots: int, rules: str = PAPER) -> Schedule:
+    """Schedule ``plan`` on ``robots`` robots under ``rules`` (``paper`` or ``dag``)."""
+    if isinstance(robots, bool) or not isinstance(robots, int) or robots < 1:
+        raise TermesInputError(f'robots must be a positive integer, got {robots!r}')
+    if rules == PAPER:
+        batches = paper_batches(plan, robots)
+        timed = paper_timing(plan, batches)
+    elif rules == DAG:
+        batches = None
+        timed = list_schedule(plan, robots)
+    else:
+        raise TermesInputError(f'rules must be one of {", ".join(RULES)}, got {rules!r}')
+    return Schedule(rules, robots, timed, batches, _makespan(plan, timed))
+
+
+def schedule_to_plan(plan: Plan, schedule: Schedule) -> Plan:
+    """The plan with the schedule written into it (module docstring), ready for write_plan."""
+    steps = []
+    for step, t in zip(plan.steps, schedule.timed):
+        extra = dict(step.extra, robot=t.robot, start=t.start, end=t.start + duration(step))
+        steps.append(replace(step, extra=extra))
+    extra = dict(plan.extra, robots=schedule.robots, rules=schedule.rules)
+    extra.pop('batches', None)
+    if schedule.batches is not None:
+        extra['batches'] = schedule.batches
+    out = replace(plan, steps=steps, extra=extra)
+    out.extra['stats'] = dict(out.stats(), makespan=schedule.makespan)
+    return out
+
+
+def schedule_from_plan(plan: Plan) -> Schedule:
+    """Read a schedule back from a plan file's keys; TermesInputError if any is missing."""
+    robots = plan.extra.get('robots')
+    rules = plan.extra.get('rules')
+    if not isinstance(robots, int) or isinstance(robots, bool) or robots < 1:
+        raise TermesInputError('the plan has no schedule: "robots" must be a positive integer')
+    if rules not in RULES:
+        raise TermesInputError(f'the schedule\'s "rules" must be one of {", ".join(RULES)}')
+    timed = []
+    for step in plan.steps:
+        vals = [step.extra.get(k) for k in ('robot', 'start')]
+        if not all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
+            raise TermesInputError(f'step {step.id} has no integer "robot" and "start"')
+        timed.append(Timed(step.id, vals[0], vals[1]))
+    batches = plan.extra.get('batches')
+    return Schedule(rules, robots, timed, batches, _makespan(plan, timed))
