@@ -119,6 +119,22 @@ def _merge(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int) -
             top_b[w] = r[3]
 
 
+EXTRA_DELAYS = 2
+
+
+def _cheapest_delay(bounds: tuple[list, list, list, list, list], kid: NodePlan, d0: int,
+                    target: int, cap: int) -> int:
+    """Among the delays ``d0, d0 + 2, ...`` the one giving the parent its cheapest markers."""
+    best_d, best = d0, INF
+    for d in range(d0, d0 + 2 * EXTRA_DELAYS + 1, 2):
+        trial = tuple(list(x) for x in bounds)
+        _merge(trial, kid, d)
+        solved = _markers_dp(trial[0], trial[1], trial[2], target, cap, backtrack=False)
+        if solved is not None and solved[0] < best:
+            best_d, best = d, solved[0]
+    return best_d
+
+
 def _trial(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int,
            cap: int) -> bool:
     """Whether the parent stays feasible with ``kid`` placed at delay ``d``."""
@@ -128,11 +144,13 @@ def _trial(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int,
 
 
 def _markers_dp(lo_b: list[int], a_b: list[int], b_b: list[int], target: int,
-                cap: int) -> list[int] | None:
+                cap: int, backtrack: bool = True) -> tuple[int, list[int] | None] | None:
     """Cheapest markers ``m[0..K']`` under the bounds, ``K' in {K, K+1, K+2}``; None if none.
 
     Minimises the total ascent (``sum |changes| = 2 * ascent - target``) by a DP over waves
     and heights ``0..cap``; ties prefer the shortest plan, then the smallest change per wave.
+    Returns ``(2 * ascent - target + K' / (K + 3), markers or None)``: the fraction ranks
+    equal costs by plan length. O(K * cap).
     """
     k = len(lo_b) - 1
     f = [INF] * (cap + 1)
@@ -179,7 +197,8 @@ def _markers_dp(lo_b: list[int], a_b: list[int], b_b: list[int], target: int,
             best_k, best = j, f[target]
     if best_k < 0:
         return None
-    return _backtrack(table, lo_b, a_b, best_k, target)
+    cost = 2 * best - target + best_k / (k + 3)
+    return cost, _backtrack(table, lo_b, a_b, best_k, target) if backtrack else None
 
 
 def _backtrack(table: list[list[int]], lo_b: list[int], a_b: list[int], kk: int,
@@ -224,12 +243,15 @@ def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodeP
             d += 2
             if d > len(bounds[0]) + 1:
                 raise TermesInputError('padding too small: no ramp reaches the entry cell')
+        if EXTRA_DELAYS:
+            d = _cheapest_delay(bounds, kid, d, target, cap)
         _merge(bounds, kid, d)
         delays.append((child, d))
     lo_b, a_b, b_b, top_b, act = bounds
-    m = _markers_dp(lo_b, a_b, b_b, target, cap)
-    if m is None:
+    solved = _markers_dp(lo_b, a_b, b_b, target, cap)
+    if solved is None:
         raise TermesInputError('padding too small: no ramp reaches the entry cell')
+    m = solved[1]
     k = len(lo_b) - 1
     req: list = [None] * len(m)
     cost = 0

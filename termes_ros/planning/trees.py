@@ -5,13 +5,13 @@ Tree kinds (``build_tree``):
 - ``mst``: minimum spanning tree, edge weight ``|H(u) - H(v)|`` on the padded target, ties
   broken at random (seeded).
 - ``rbr``: row by row; every row is a horizontal path and the rows hang off column 0.
-- ``rmst``: reweighted MST (our design, the paper's weights are unpublished). Kruskal with the
-  key ``(|H(u) - H(v)|, -min(H(u), H(v)), random)``: among edges of equal height difference it
-  takes the ones between taller cells first. Effect: flat plateaus and tall neighbours are joined
-  to each other before anything is hung on the low ground, so a tall tower's tree path runs
-  down through its tallest neighbours, which then serve as the ramp it needs, and in the empty
-  region the tree grows outwards from the towers (wide, shallow subtrees next to each tower
-  rather than MST's random zero-weight paths). Measured by ``termes bench trees``.
+- ``rmst``: reweighted MST (our design; the paper's weights are unpublished). The MST leaves a
+  lot to chance: most edges of the padding and of the empty cells weigh 0, and the DP score of
+  MSTs that differ only in those ties varies by 10% and more. RMST draws ``RMST_DRAWS`` MSTs
+  whose weights are ``|H(u) - H(v)|`` refined by ``-min(H(u), H(v))`` (among equal differences
+  join taller cells first, so a tower hangs off its tallest neighbours, its natural ramp) and
+  then by random noise, scores each with the marker DP and keeps the cheapest. Measured against
+  MST by ``termes bench trees`` (about 3% fewer steps at 30% empty, 8% at 70%).
 - ``bfs``: breadth-first tree from the root, neighbour order shuffled (seeded).
 - ``random``: uniform random spanning tree (Wilson's algorithm, seeded).
 
@@ -30,6 +30,7 @@ from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.workspace import Workspace
 
 TREE_KINDS = ('mst', 'rbr', 'rmst', 'bfs', 'random')
+RMST_DRAWS = 8
 
 
 class RootedTree:
@@ -204,6 +205,20 @@ def _wilson_edges(ws: Workspace, root: int, rng: random.Random) -> list[tuple[in
     return out
 
 
+def _rmst(ws: Workspace, root: int, seed: int) -> RootedTree:
+    """The cheapest (by tree score) of ``RMST_DRAWS`` reweighted MSTs (see the module doc)."""
+    from termes_ros.planning.markers import tree_score
+
+    rng = np.random.default_rng(seed)
+    best, best_score = None, None
+    for _ in range(RMST_DRAWS):
+        tree = orient(ws.n, kruskal(ws.n, _sorted_edges(ws, rng, reweight=True)), root)
+        score = tree_score(tree, ws.target_flat)
+        if best_score is None or score < best_score:
+            best, best_score = tree, score
+    return best
+
+
 def build_tree(ws: Workspace, kind: str = 'mst', seed: int = 0,
                root: tuple[int, int] | int | None = None) -> RootedTree:
     """A spanning tree of ``ws`` of the given kind, rooted at ``root`` (a border cell or id).
@@ -214,9 +229,10 @@ def build_tree(ws: Workspace, kind: str = 'mst', seed: int = 0,
     if isinstance(root, (int, np.integer)):
         root = ws.cell_of(int(root))
     root_id = ws.root_id(root)
-    if kind in ('mst', 'rmst'):
-        rng = np.random.default_rng(seed)
-        edges = kruskal(ws.n, _sorted_edges(ws, rng, reweight=kind == 'rmst'))
+    if kind == 'mst':
+        edges = kruskal(ws.n, _sorted_edges(ws, np.random.default_rng(seed), reweight=False))
+    elif kind == 'rmst':
+        return _rmst(ws, root_id, seed)
     elif kind == 'rbr':
         edges = _rbr_edges(ws)
     elif kind == 'bfs':
