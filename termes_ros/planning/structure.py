@@ -22,6 +22,7 @@ import csv
 import io
 import json
 import math
+import warnings
 from numbers import Integral, Real
 from pathlib import Path
 from typing import Any, Callable
@@ -165,7 +166,8 @@ def _parse_yaml(text: str) -> Any:
 
 def _first_line(exc: BaseException) -> str:
     lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
-    return lines[0] if lines else type(exc).__name__
+    line = lines[0] if lines else type(exc).__name__
+    return line if len(line) <= 160 else line[:157] + '...'
 
 
 _TEXT_READERS: dict[str, Callable[[str], Any]] = {
@@ -179,12 +181,21 @@ FORMATS = tuple(_TEXT_READERS) + ('.npy',)
 """Supported file extensions."""
 
 
+_NPY_MAGIC = b'\x93NUMPY'
+
+
 def _read_npy(path: Path) -> np.ndarray:
+    with path.open('rb') as stream:
+        if stream.read(len(_NPY_MAGIC)) != _NPY_MAGIC:
+            raise TermesInputError('not a .npy file (no NUMPY magic)')
     # Memory-mapping checks the header against the file size before anything is allocated, and
     # refuses object arrays, so a hostile header can make us neither allocate nor unpickle.
+    # Warnings (overflowing sizes in a forged header) are errors too: stderr stays one line.
     try:
-        mapped = np.load(path, mmap_mode='r', allow_pickle=False)
-    except (ValueError, EOFError, TypeError) as exc:
+        with warnings.catch_warnings():
+            warnings.simplefilter('error')
+            mapped = np.load(path, mmap_mode='r', allow_pickle=False)
+    except (ValueError, EOFError, TypeError, OverflowError, Warning) as exc:
         raise TermesInputError(f'not a usable .npy array: {_first_line(exc)}') from None
     if mapped.ndim == 2:
         _check_size(*mapped.shape)
