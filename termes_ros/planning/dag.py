@@ -1,31 +1,41 @@
-"""DAG rules: the dependencies physics really needs, and a collision-free list schedule.
+"""DAG rules: the dependencies physics needs, and a physics-aware, collision-free list schedule.
 
 Dependencies. Step ``i`` *reads* the cells of its path (it walks on them, and its action depends
-on the height of the last one) and *writes* its target. Two steps conflict when one writes a
-cell the other reads or writes; a conflicting pair keeps the plan order, the later one starting
-after the earlier one ends. Every step then sees, on every cell it reads or writes, the heights
-of the sequential plan, so every move and block operation stays legal whatever else runs at the
-same time, and no block lands on a cell a robot is standing on (that robot's step reads it).
-The wave barrier of the paper rules is gone. :func:`dag_predecessors` keeps, per cell, only the
-last writer and the readers since it, so its transitive closure is exactly the set of
-conflicting pairs while the lists stay short.
+on the height of the last one) and *writes* its target. Two steps conflict when one writes a cell
+the other reads or writes; :func:`dag_predecessors` lists, for every step, the earlier steps it
+conflicts with (per cell only the last writer and the readers since it, so the lists stay short
+while their transitive closure is every conflicting pair). A step may *start* only once all its
+predecessors have started; the wave barrier of the paper rules is gone.
 
-Collisions are modelled (see :mod:`termes_ros.planning.timing`): the list scheduler keeps a
-reservation table of every robot's cell at every time and every edge crossing, and starts a step
-only when its whole rigid trajectory (no waiting inside a step) is free of vertex and swap
-conflicts with the steps already running.
+Timing. Starting a conflicting step early is allowed when the heights make it legal: the
+scheduler keeps the timeline of everything it has placed (every block operation at its time unit,
+every robot's cell at every time, every edge crossing) and starts step ``i`` at time ``t`` only if
 
-List scheduling: event-driven over unit time; at each time the ready steps (every predecessor
-finished) are tried in decreasing *bottom level* (the longest chain of durations from the step
-to the end of the DAG, the critical-path priority), ties by plan order, on the free robots.
+- its rigid trajectory (:mod:`termes_ros.planning.timing`, no waiting inside a step) has no
+  vertex or swap conflict with the robots already placed, and it is never on a cell at the time
+  unit another robot changes that cell;
+- each of its moves and its block operation is legal by the heights the timeline gives for that
+  time unit (checked with the simulator's own :func:`move_error` / :func:`action_error`);
+- its block operation breaks none of the actions already placed after it on that cell, and
+  lands on a cell no robot occupies then.
+
+Why it cannot get stuck: the earliest unstarted step (in plan order) has all its predecessors
+started, no started step conflicts with it from later in the plan, so once the running steps are
+done the cells it uses hold exactly their sequential heights and it can start.
+
+List scheduling: event-driven over unit time; at each time the ready steps are tried on the free
+robots in decreasing *bottom level* (the longest chain of durations from the step to the end of
+the conflict DAG: critical-path priority), ties in plan order.
 """
 
 from __future__ import annotations
 
 import heapq
 
-from termes_ros.planning.plan import Plan
-from termes_ros.planning.timing import MOVE, Timed, actions, duration, positions
+from termes_ros.planning.plan import Cell, Plan
+from termes_ros.planning.simulate import GROUND, action_error, move_error
+from termes_ros.planning.timing import (
+    BLOCK, MOVE, RESERVOIR, Action, Timed, actions, duration, positions)
 
 
 def dag_predecessors(plan: Plan) -> list[list[int]]:
@@ -58,49 +68,120 @@ def bottom_levels(plan: Plan, preds: list[list[int]]) -> list[int]:
     return level
 
 
-def lower_bound(plan: Plan, robots: int, preds: list[list[int]] | None = None) -> dict[str, int]:
-    """``max(critical path, ceil(total work / robots))`` for schedules under the DAG rules.
+def lower_bound(plan: Plan, robots: int) -> dict[str, int]:
+    """Lower bounds on the makespan of any schedule the DAG rules can produce, in time units.
 
-    Returns ``{'critical_path', 'work', 'bound'}`` in time units.
+    ``work``: total duration over ``robots`` robots (rounded up); ``entry``: every step with a
+    path puts a robot on the single entry cell at two distinct times (in and out), one robot at a
+    time; ``longest``: the longest step. ``bound`` is their maximum. The critical path of the
+    conflict DAG is *not* a bound here, because conflicting steps may overlap when physics allows
+    (it is ``critical_path`` in the result, for comparison). O(V + E).
     """
-    if preds is None:
-        preds = dag_predecessors(plan)
-    critical = max(bottom_levels(plan, preds), default=0)
-    work = sum(duration(s) for s in plan.steps)
-    return {'critical_path': critical, 'work': work, 'bound': max(critical, -(-work // robots))}
+    durations = [duration(s) for s in plan.steps]
+    work = -(-sum(durations) // robots)
+    entry = 2 * sum(1 for s in plan.steps if s.path) if len(plan.entries) == 1 else 0
+    longest = max(durations, default=0)
+    critical = max(bottom_levels(plan, dag_predecessors(plan)), default=0)
+    return {'work': work, 'entry': entry, 'longest': longest,
+            'bound': max(work, entry, longest), 'critical_path': critical}
 
 
-class _Reservations:
-    """Which step holds each ``(cell, time)`` and each directed edge crossing per time unit."""
+class _HeightsAt:
+    """The scheduled heights at the start of one time unit, shaped like a heights array.
 
-    def __init__(self) -> None:
-        self.cells: set = set()
+    Lets the scheduler ask :func:`~termes_ros.planning.simulate.move_error` and
+    :func:`~termes_ros.planning.simulate.action_error` about a future moment.
+    """
+
+    def __init__(self, timeline: '_Timeline', slot: int) -> None:
+        self.timeline = timeline
+        self.slot = slot
+        self.shape = timeline.shape
+
+    def __getitem__(self, cell: Cell) -> int:
+        return self.timeline.height(cell, self.slot)
+
+
+class _Timeline:
+    """Everything scheduled so far: block operations per cell, robot positions, edge crossings."""
+
+    def __init__(self, plan: Plan) -> None:
+        self.plan = plan
+        self.shape = plan.shape
+        self.entries = set(plan.entries)
+        self.writes: dict[Cell, list[tuple[int, int]]] = {}
+        self.write_slots: set[tuple[Cell, int]] = set()
+        self.cells: set[tuple[Cell, int]] = set()
         self.moves: set = set()
+        self.touches: dict[Cell, list[tuple[int, int, Action]]] = {}
 
-    def free(self, where: list, moves: list, start: int) -> bool:
-        """Whether a trajectory (relative positions and moves) started at ``start`` fits."""
-        cells = self.cells
-        for k, cell in where:
-            if (cell, start + k) in cells:
-                return False
-        crossing = self.moves
-        for k, src, dst in moves:
-            if (dst, src, start + k) in crossing:
-                return False
+    def height(self, cell: Cell, slot: int) -> int:
+        """Height of ``cell`` at the start of ``slot``. O(block operations on the cell)."""
+        return sum(d for s, d in self.writes.get(cell, ()) if s < slot)
+
+    def legal(self, step_id: int, act: Action, slot: int) -> bool:
+        """Whether one action of a step is legal at ``slot`` by the scheduled heights."""
+        view = _HeightsAt(self, slot)
+        if act.kind == MOVE:
+            return move_error(view, act.src, act.dst, self.entries) is None
+        if act.kind == BLOCK:
+            op = self.plan.steps[step_id].op
+            return action_error(view, op, act.src, act.dst, self.entries) is None
         return True
 
-    def reserve(self, where: list, moves: list, start: int) -> None:
-        """Book a trajectory started at ``start``."""
+    def fits(self, i: int, start: int, where: list, acts: list[Action]) -> bool:
+        """Whether step ``i`` can start at ``start``: collisions, its own physics, and no
+        already scheduled action broken by its block operation."""
+        cells, moves, written = self.cells, self.moves, self.write_slots
+        for k, cell in where:
+            t = start + k
+            if (cell, t) in cells or (cell, t) in written or (cell, t - 1) in written:
+                return False
+        block = None
+        for act in acts:
+            if act.kind == MOVE and (act.dst, act.src, start + act.offset) in moves:
+                return False
+            if act.kind == BLOCK:
+                block = act
+        step = self.plan.steps[i]
+        slot = start + block.offset
+        target = block.dst
+        if (target, slot) in written or (target, slot) in cells or (target, slot + 1) in cells:
+            return False
+        self._write(target, slot, step.delta)
+        ok = (all(self.legal(i, a, start + a.offset) for a in acts)
+              and all(self.legal(j, a, s) for s, j, a in self.touches.get(target, ())
+                      if s > slot))
+        self.writes[target].remove((slot, step.delta))
+        return ok
+
+    def _write(self, cell: Cell, slot: int, delta: int) -> None:
+        self.writes.setdefault(cell, []).append((slot, delta))
+
+    def book(self, i: int, start: int, where: list, acts: list[Action]) -> None:
+        """Record step ``i`` started at ``start`` (after :meth:`fits` said yes)."""
         self.cells.update((cell, start + k) for k, cell in where)
-        self.moves.update((src, dst, start + k) for k, src, dst in moves)
+        for act in acts:
+            slot = start + act.offset
+            if act.kind == RESERVOIR:
+                continue
+            if act.kind == MOVE:
+                self.moves.add((act.src, act.dst, slot))
+            else:
+                self._write(act.dst, slot, self.plan.steps[i].delta)
+                self.write_slots.add((act.dst, slot))
+            for cell in (act.src, act.dst):
+                if cell is not GROUND:
+                    self.touches.setdefault(cell, []).append((slot, i, act))
 
 
 def list_schedule(plan: Plan, robots: int,
                   preds: list[list[int]] | None = None) -> list[Timed]:
     """Schedule the plan on ``robots`` robots under the DAG rules (module docstring).
 
-    Returns one :class:`Timed` per step, indexed by step id. O(T R L) in the worst case for T
-    time units, R ready steps and L path length; in practice near O(total actions).
+    Returns one :class:`Timed` per step, indexed by step id. Each try costs O(L W) for a path of
+    L cells and W block operations per cell; a step is tried at every time unit it is ready and
+    a robot is free.
     """
     steps = plan.steps
     n = len(steps)
@@ -112,40 +193,36 @@ def list_schedule(plan: Plan, robots: int,
     for i, ps in enumerate(preds):
         for p in ps:
             succs[p].append(i)
-    where = [[(k, c) for k, c in enumerate(positions(s)) if c is not None] for s in steps]
-    moves = [[(a.offset, a.src, a.dst) for a in actions(s) if a.kind == MOVE] for s in steps]
+    acts = [actions(s) for s in steps]
+    where = [[(k, c) for k, c in enumerate(positions(s)) if c is not GROUND] for s in steps]
     ready = [(-level[i], i) for i in range(n) if not waiting[i]]
     heapq.heapify(ready)
     free = list(range(robots))
     running: list[tuple[int, int, int]] = []
-    table = _Reservations()
+    timeline = _Timeline(plan)
     out: list[Timed | None] = [None] * n
     t = 0
-    done = 0
-    while done < n:
+    while ready or running:
         while running and running[0][0] <= t:
-            _, robot, i = heapq.heappop(running)
-            heapq.heappush(free, robot)
-            done += 1
-            for s in succs[i]:
-                waiting[s] -= 1
-                if not waiting[s]:
-                    heapq.heappush(ready, (-level[s], s))
+            heapq.heappush(free, heapq.heappop(running)[1])
         blocked = []
         while free and ready:
             item = heapq.heappop(ready)
             i = item[1]
-            if table.free(where[i], moves[i], t):
-                robot = heapq.heappop(free)
-                table.reserve(where[i], moves[i], t)
-                out[i] = Timed(i, robot, t)
-                heapq.heappush(running, (t + duration(steps[i]), robot, i))
-            else:
+            if not timeline.fits(i, t, where[i], acts[i]):
                 blocked.append(item)
+                continue
+            robot = heapq.heappop(free)
+            timeline.book(i, t, where[i], acts[i])
+            out[i] = Timed(i, robot, t)
+            heapq.heappush(running, (t + duration(steps[i]), robot, i))
+            for s in succs[i]:
+                waiting[s] -= 1
+                if not waiting[s]:
+                    heapq.heappush(ready, (-level[s], s))
         for item in blocked:
             heapq.heappush(ready, item)
-        if free and ready:
-            t += 1
-        elif running:
-            t = running[0][0]
+        if not running and ready:
+            raise RuntimeError(f'list schedule stuck at time {t} with {len(ready)} ready steps')
+        t = t + 1 if free and ready else (running[0][0] if running else t)
     return out  # type: ignore[return-value]

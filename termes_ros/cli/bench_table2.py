@@ -1,0 +1,88 @@
+"""``termes bench table2``: the seed's Table 2, four building models on 1..8 robots.
+
+Plans each model (planner flags as ``termes plan``; the default tree here is ``rbr``), schedules
+it for every robot count under the paper rules and the DAG rules, referees every schedule with
+the event-level simulator (paper: collisions ignored, as in the seed; DAG: collisions checked)
+and prints batches, makespan and speed-up beside the published 1/2/3-robot time steps, with the
+lower bound of :func:`~termes_ros.planning.dag.lower_bound` and how close the DAG schedule
+comes to it. Exit code 1 if a DAG schedule fails the referee (a paper schedule that fails is
+reported as the finding it is).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from termes_ros.cli.plan import add_planner_arguments, bounded_int, planner_options
+from termes_ros.planning.dag import lower_bound
+from termes_ros.planning.planner import make_plan
+from termes_ros.planning.schedule import DAG, PAPER, make_schedule
+from termes_ros.planning.structure import load_structure
+from termes_ros.planning.timing import replay
+
+MODELS = ('eiffel_tower', 'empire_state', 'giza_pyramid', 'taj_mahal')
+# seed Table 2: parallel time steps with 1, 2 and 3 robots
+PUBLISHED = {
+    'eiffel_tower': (9064, 6758, 6110),
+    'empire_state': (5068, 3740, 3278),
+    'giza_pyramid': (5190, 3344, 2958),
+    'taj_mahal': (8064, 5448, 4756),
+}
+
+
+def register(benches: argparse._SubParsersAction) -> None:
+    """Add ``termes bench table2``."""
+    parser = benches.add_parser('table2', help='multi-robot schedules of the building models '
+                                "against the seed's Table 2")
+    add_planner_arguments(parser)
+    parser.set_defaults(tree='rbr')
+    parser.add_argument('--robots', type=bounded_int(1), nargs='+', default=[1, 2, 3, 4, 8],
+                        metavar='K', help='robot counts (default: 1 2 3 4 8)')
+    parser.add_argument('--models', nargs='+', default=list(MODELS), metavar='NAME',
+                        help='structures to plan (default: the four building models)')
+    parser.set_defaults(func=run)
+
+
+def _verdict(plan, schedule) -> str:
+    result = replay(plan, schedule.timed, schedule.robots, collisions=schedule.collisions)
+    return 'ok' if result.ok else f'FAIL t={result.time}'
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan, schedule, referee and print; 1 if any DAG schedule fails the referee."""
+    robots = sorted(set(args.robots) | {1})
+    print(f'planner: {planner_options(args)}; time unit = one move, pickup or drop')
+    print(f'{"model":<13} {"K":>2} {"steps":>5} | {"batches":>7} {"paper":>6} {"x":>5} '
+          f'{"valid":>6} | {"dag":>6} {"x":>5} {"bound":>6} {"/bnd":>5} {"valid":>6} | '
+          f'{"published":>9} {"x":>5}')
+    speedups: dict[tuple[str, int], list[float]] = {}
+    failed = 0
+    for name in args.models:
+        plan = make_plan(load_structure(name), **planner_options(args))
+        base: dict[str, int] = {}
+        for k in robots:
+            row = [f'{name:<13} {k:>2} {len(plan.steps):>5}']
+            for rules in (PAPER, DAG):
+                sched = make_schedule(plan, k, rules)
+                base.setdefault(rules, sched.makespan)
+                gain = base[rules] / sched.makespan if sched.makespan else 1.0
+                speedups.setdefault((rules, k), []).append(gain)
+                verdict = _verdict(plan, sched)
+                if rules == PAPER:
+                    row.append(f'{len(sched.batches):>7} {sched.makespan:>6} {gain:>5.2f} '
+                               f'{verdict:>6}')
+                else:
+                    failed += verdict != 'ok'
+                    bound = lower_bound(plan, k)['bound']
+                    row.append(f'{sched.makespan:>6} {gain:>5.2f} {bound:>6} '
+                               f'{sched.makespan / bound:>5.2f} {verdict:>6}')
+            pub = PUBLISHED.get(name, ())
+            row.append(f'{pub[k - 1]:>9} {pub[0] / pub[k - 1]:>5.2f}' if k <= len(pub)
+                       else f'{"":>9} {"":>5}')
+            print(' | '.join(row), flush=True)
+    for (rules, k), gains in sorted(speedups.items()):
+        if k > 1:
+            print(f'{rules:>5} rules, {k} robots: speed-up {min(gains):.2f} .. {max(gains):.2f}')
+    published3 = [p[0] / p[2] for p in PUBLISHED.values()]
+    print(f'published, 3 robots: speed-up {min(published3):.2f} .. {max(published3):.2f}')
+    return 1 if failed else 0

@@ -1,0 +1,50 @@
+"""``termes schedule PLAN --robots K``: cut a plan for K robots and referee it in time.
+
+Writes the plan extended with the schedule (``robots``, ``rules``, ``batches``, per-step
+``robot``/``start``/``end``, ``stats.makespan``), replays it action by action with the
+event-level simulator and prints a one-line summary. Exit code 0 if the schedule is valid, 1 if
+the referee rejects it (the file is still written, for inspection), 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from termes_ros.cli.plan import bounded_int
+from termes_ros.planning.plan import read_plan, write_plan
+from termes_ros.planning.schedule import PAPER, RULES, make_schedule, schedule_to_plan
+from termes_ros.planning.timing import replay
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``schedule`` verb."""
+    parser = subparsers.add_parser(
+        'schedule', help='schedule a plan for several robots (paper or DAG rules)',
+        description=__doc__.splitlines()[0].split(': ', 1)[1])
+    parser.add_argument('plan', metavar='PLAN', help='a termes-plan/1 JSON file')
+    parser.add_argument('--robots', '-k', type=bounded_int(1), required=True, metavar='K',
+                        help='number of identical robots')
+    parser.add_argument('--rules', choices=RULES, default=PAPER,
+                        help="paper: the seed's batches and barrier (collisions ignored); "
+                        'dag: dependency DAG, collision-free list schedule (default: %(default)s)')
+    parser.add_argument('-o', '--output', metavar='FILE',
+                        help='write the scheduled plan here (default: do not write)')
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Schedule, write, replay; 0 if the referee accepts the schedule, 1 if not."""
+    plan = read_plan(args.plan)
+    schedule = make_schedule(plan, args.robots, args.rules)
+    if args.output:
+        write_plan(schedule_to_plan(plan, schedule), args.output)
+    result = replay(plan, schedule.timed, schedule.robots, collisions=schedule.collisions)
+    batches = f', {len(schedule.batches)} batches' if schedule.batches is not None else ''
+    collisions = 'with collisions' if schedule.collisions else 'collisions ignored'
+    summary = (f'{len(plan.steps)} steps on {schedule.robots} robots ({schedule.rules} rules'
+               f'{batches}): makespan {schedule.makespan} time units')
+    if result.ok:
+        print(f'valid ({collisions}): {summary}')
+        return 0
+    print(f'invalid ({collisions}): {summary}; {result.error}')
+    return 1
