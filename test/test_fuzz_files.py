@@ -197,6 +197,42 @@ def test_truncated_or_binary_plan_files_are_one_line_errors(plan_dict: dict, cut
     assert_rejected('check', 'plan.json', b'\xff' + junk)
 
 
+def node_paths(tree: object, path: tuple = ()) -> list[tuple]:
+    """Every key/index path into a decoded JSON document."""
+    items = tree.items() if isinstance(tree, dict) else (
+        enumerate(tree) if isinstance(tree, list) else ())
+    return [path] + [p for key, value in items for p in node_paths(value, path + (key,))]
+
+
+ANY_VALUES = st.sampled_from([0, 1, -1, 10 ** 20, 1.5, math.nan, True, None, 'x', 'add',
+                              'remove', [], {}, [0, 0], [[0, 0]], [[1]], [10 ** 20, 0]])
+
+
+@FUZZ
+@given(data=st.data())
+def test_any_mutation_gives_a_verdict_or_a_one_line_error(plan_dict: dict,
+                                                          data: st.DataObject):
+    """Random edits anywhere (valid or not): exit 0/1 with one stdout line, or 2 with one on
+    stderr; never a traceback."""
+    corrupted = copy.deepcopy(plan_dict)
+    for _ in range(data.draw(st.integers(1, 3))):
+        path = data.draw(st.sampled_from(node_paths(corrupted)[1:]))
+        parent = corrupted
+        for key in path[:-1]:
+            parent = parent[key]
+        if isinstance(parent, dict) and data.draw(st.booleans()):
+            del parent[path[-1]]
+        else:
+            parent[path[-1]] = data.draw(ANY_VALUES)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / 'plan.json'
+        path.write_text(json.dumps(corrupted))
+        code, out, err = run_cli(['check', str(path)])
+    assert code in (0, 1, 2)
+    assert (err if code == 2 else out).count('\n') == 1
+    assert (out if code == 2 else err) == ''
+
+
 def test_pathological_plan_json(plan_dict: dict):
     assert_rejected('check', 'deep.json', b'[' * 100000)
     assert_rejected('check', 'big.json', b'{"format": ' + b'9' * 5000 + b'}')

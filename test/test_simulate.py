@@ -153,6 +153,11 @@ def test_cells_outside_the_grid_are_illegal_not_crashes():
     assert not result.ok and 'outside the grid' in result.error
 
 
+def test_an_unreachable_huge_target_is_a_verdict_not_a_crash():
+    result = simulate(plan_of([[10 ** 20]], [step(0, 1, 'add', (0, 0))]))
+    assert not result.ok and f'target {10 ** 20}' in result.error
+
+
 def test_low_level_checks():
     grid = np.array([[0, 1, 3]])
     entries = {(0, 0)}

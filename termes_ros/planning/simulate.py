@@ -179,8 +179,9 @@ def simulate_steps(target: Sequence[Sequence[int]] | np.ndarray, entries: Iterab
     ``target`` is the padded target grid. Stops at the first illegal step (bad wave order or
     parity, illegal move or action). O(total path length + grid cells).
     """
-    goal = np.asarray(target, dtype=np.int64)
-    grid = np.zeros_like(goal) if heights is None else np.array(heights, dtype=np.int64)
+    goal = np.array(target, dtype=object)  # Python ints: a target height may exceed int64
+    grid = (np.zeros(goal.shape, dtype=np.int64) if heights is None
+            else np.array(heights, dtype=np.int64))
     entry_set = {tuple(c) for c in entries}
     done, wave = 0, 0
     for step in steps:
@@ -192,7 +193,8 @@ def simulate_steps(target: Sequence[Sequence[int]] | np.ndarray, entries: Iterab
     wrong = np.argwhere(grid != goal)
     if len(wrong):
         cell = (int(wrong[0][0]), int(wrong[0][1]))
-        err = (f'after {done} steps {len(wrong)} cells miss their target; first {_fmt(cell)} '
+        miss = 'cell misses' if len(wrong) == 1 else 'cells miss'
+        err = (f'after {done} steps {len(wrong)} {miss} the target; first {_fmt(cell)} '
                f'is at height {grid[cell]}, target {goal[cell]}')
         return SimulationResult(False, err, None, cell, grid, done)
     return SimulationResult(True, None, None, None, grid, done)
