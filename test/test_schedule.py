@@ -1,0 +1,333 @@
+"""Schedules: the time model, the paper rules, the DAG rules, and the event-level referee."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
+
+from termes_ros.planning.dag import dag_predecessors, lower_bound
+from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.plan import Plan, Step, plan_from_dict, plan_to_dict
+from termes_ros.planning.planner import make_plan
+from termes_ros.planning.schedule import (
+    make_schedule, paper_batch_end, paper_batches, paper_timing, plan_index, schedule_from_plan,
+    schedule_to_plan)
+from termes_ros.planning.simulate import GROUND, simulate
+from termes_ros.planning.structure import load_structure
+from termes_ros.planning.timing import BLOCK, MOVE, RESERVOIR, Timed, actions, duration
+from termes_ros.planning.timing import positions, replay
+
+
+def step(i: int, wave: int, op: str, cell: tuple[int, int], *path: tuple[int, int]) -> Step:
+    return Step(i, wave, op, cell, tuple(path))
+
+
+# [[0, 2]] on a 1x2 grid rooted at (0, 0): a one-block ramp on the root, removed after.
+RAMP = Plan([[0, 2]], 0, [[0, 2]], [(0, 0)], [(0, 1, 0, 0)], [
+    step(0, 1, 'add', (0, 1), (0, 0)),
+    step(1, 1, 'add', (0, 0)),
+    step(2, 1, 'add', (0, 1), (0, 0)),
+    step(3, 2, 'remove', (0, 0)),
+])
+
+
+# [[0, 2, 0, 1]] on a 1x4 path rooted at (0, 0). Step 2 walks over (0, 1) to drop on (0, 3);
+# step 3 raises (0, 1) to 2. Sequentially fine, but the paper rules put 2 and 3 in one batch
+# ((0, 3) is no ancestor of (0, 1)), and the robot of step 2 cannot climb back from (0, 2) at
+# height 0 onto (0, 1) at height 2.
+PAPER_TRAP = Plan([[0, 2, 0, 1]], 0, [[0, 2, 0, 1]], [(0, 0)],
+                  [(0, 1, 0, 0), (0, 2, 0, 1), (0, 3, 0, 2)], [
+    step(0, 1, 'add', (0, 1), (0, 0)),
+    step(1, 1, 'add', (0, 0)),
+    step(2, 1, 'add', (0, 3), (0, 0), (0, 1), (0, 2)),
+    step(3, 1, 'add', (0, 1), (0, 0)),
+    step(4, 2, 'remove', (0, 0)),
+])
+
+
+def comb_plan(heights: list[list[int]]) -> Plan:
+    """A legal one-wave plan of a 0/1 structure (pad 0) on a comb tree rooted at (0, 0).
+
+    Row 0 is the spine, every column hangs down from it; cells are added deepest first, so
+    every robot walks on cells still at 0.
+    """
+    rows, cols = len(heights), len(heights[0])
+    parent = {(r, c): ((r - 1, c) if r else (0, c - 1))
+              for r in range(rows) for c in range(cols) if (r, c) != (0, 0)}
+
+    def path(cell):
+        out = []
+        while cell in parent:
+            cell = parent[cell]
+            out.append(cell)
+        return tuple(reversed(out))
+
+    cells = sorted((c for c in parent if heights[c[0]][c[1]]), key=lambda c: -len(path(c)))
+    steps = [Step(i, 1, 'add', c, path(c)) for i, c in enumerate(cells)]
+    return Plan(heights, 0, heights, [(0, 0)], [k + v for k, v in parent.items()], steps)
+
+
+COMB = comb_plan([[0, 1, 1, 1], [1, 1, 0, 1], [1, 0, 1, 1]])
+
+
+def sequential(plan: Plan) -> list[Timed]:
+    """One robot doing the steps back to back."""
+    out, clock = [], 0
+    for s in plan.steps:
+        out.append(Timed(s.id, 0, clock))
+        clock += duration(s)
+    return out
+
+
+# --- time model ------------------------------------------------------------------------------
+
+def test_add_step_timeline():
+    s = step(0, 1, 'add', (0, 2), (0, 0), (0, 1))
+    acts = actions(s)
+    assert duration(s) == len(acts) == 6
+    assert [a.kind for a in acts] == [RESERVOIR, MOVE, MOVE, BLOCK, MOVE, MOVE]
+    assert [a.offset for a in acts] == list(range(6))
+    assert acts[3] == (3, BLOCK, (0, 1), (0, 2))
+    assert positions(s) == [GROUND, GROUND, (0, 0), (0, 1), (0, 1), (0, 0), GROUND]
+
+
+def test_remove_step_and_root_step_timeline():
+    s = step(0, 2, 'remove', (0, 1), (0, 0))
+    assert [a.kind for a in actions(s)] == [MOVE, BLOCK, MOVE, RESERVOIR]
+    assert positions(s) == [GROUND, (0, 0), (0, 0), GROUND, GROUND]
+    root = step(1, 1, 'add', (0, 0))
+    assert [(a.kind, a.src, a.dst) for a in actions(root)] == [
+        (RESERVOIR, GROUND, GROUND), (BLOCK, GROUND, (0, 0))]
+
+
+def test_sequential_replay_matches_the_simulator():
+    for plan in (RAMP, COMB):
+        assert simulate(plan).ok
+        result = replay(plan, sequential(plan), 1)
+        assert result.ok, result.error
+        assert result.makespan == sum(duration(s) for s in plan.steps)
+        assert result.heights.tolist() == plan.target
+
+
+# --- the referee rejects what breaks physics or collides -------------------------------------
+
+def test_replay_rejects_a_step_started_before_its_ramp_is_built():
+    # Step 2 drops on (0, 1) from the ramp (0, 0); started early, the ramp is not there yet.
+    timed = sequential(RAMP)
+    timed[2] = Timed(2, 1, timed[1].start - 2)
+    result = replay(RAMP, timed, 2, collisions=False)
+    assert not result.ok and result.step_id == 2
+    assert 'cannot drop on a cell of height 1' in result.error
+
+
+def test_replay_rejects_two_robots_on_one_cell_and_ignores_it_without_collisions():
+    # Two one-block trips into different branches, both on the root at time 2.
+    plan = comb_plan([[0, 1], [1, 0]])
+    timed = [Timed(0, 0, 0), Timed(1, 1, 0)]
+    result = replay(plan, timed, 2)
+    assert not result.ok and 'two robots' in result.error and result.time == 2
+    assert replay(plan, timed, 2, collisions=False).ok
+    assert replay(plan, [Timed(0, 0, 0), Timed(1, 1, 3)], 2).ok
+
+
+def test_replay_rejects_a_swap_between_ground_and_entry():
+    plan = Plan([[0, 1, 1]], 0, [[0, 1, 1]], [(0, 0)], [(0, 1, 0, 0), (0, 2, 0, 1)], [
+        step(0, 1, 'add', (0, 2), (0, 0), (0, 1)), step(1, 1, 'add', (0, 1), (0, 0))])
+    # Robot 0 leaves the entry for the ground in unit 5, when robot 1 enters it.
+    result = replay(plan, [Timed(0, 0, 0), Timed(1, 1, 4)], 2)
+    assert not result.ok and 'swap' in result.error and result.time == 5
+    assert replay(plan, [Timed(0, 0, 0), Timed(1, 1, 5)], 2).ok
+
+
+def test_replay_rejects_a_drop_on_an_occupied_cell():
+    # Step 1 adds the root block while the robot of step 0 is standing on the root.
+    plan = Plan([[1, 1]], 0, [[1, 1]], [(0, 0)], [(0, 1, 0, 0)], [
+        step(0, 1, 'add', (0, 1), (0, 0)), step(1, 1, 'add', (0, 0))])
+    result = replay(plan, [Timed(0, 0, 0), Timed(1, 1, 2)], 2)
+    assert not result.ok and result.step_id == 1 and 'is on [0, 0]' in result.error
+
+
+def test_replay_rejects_bad_schedule_shapes():
+    timed = sequential(COMB)
+    assert 'exactly once' in replay(COMB, timed[:-1], 1).error
+    assert 'exactly once' in replay(COMB, timed + timed[-1:], 1).error
+    bad_robot = timed[:1] + [timed[1]._replace(robot=3)] + timed[2:]
+    assert 'robot 3' in replay(COMB, bad_robot, 2).error
+    overlap = timed[:1] + [timed[1]._replace(start=1)] + timed[2:]
+    result = replay(COMB, overlap, 1, collisions=False)
+    assert not result.ok and 'before step 0 ends' in result.error
+
+
+def test_replay_reports_a_missed_target():
+    plan = dataclasses.replace(RAMP, steps=RAMP.steps[:3])
+    result = replay(plan, sequential(plan), 1)
+    assert not result.ok and 'miss their target' in result.error
+
+
+# --- paper rules -----------------------------------------------------------------------------
+
+def test_plan_index_ancestor_or_self():
+    index = plan_index(COMB)
+    ids = {COMB.steps[i].cell: i for i in range(len(COMB.steps))}
+    assert index.depends(ids[(0, 1)], ids[(1, 1)])       # ancestor before descendant
+    assert index.depends(ids[(1, 1)], ids[(1, 1)])       # a node is its own ancestor
+    assert not index.depends(ids[(1, 1)], ids[(0, 1)])   # descendant before ancestor
+    assert not index.depends(ids[(1, 0)], ids[(1, 1)])   # different branches
+
+
+def test_plan_index_rejects_parent_rows_that_are_no_tree():
+    cyclic = dataclasses.replace(RAMP, parent=[(0, 1, 0, 1)])
+    with pytest.raises(TermesInputError, match='do not form a tree'):
+        plan_index(cyclic)
+    with pytest.raises(TermesInputError, match='neither the root'):
+        plan_index(dataclasses.replace(RAMP, parent=[]))
+    with pytest.raises(TermesInputError, match='root'):
+        plan_index(dataclasses.replace(RAMP, parent=[(0, 1, 0, 0), (0, 0, 0, 1)]))
+
+
+def test_paper_batch_end_applies_the_three_rules():
+    index = plan_index(RAMP)
+    # Step 1 adds the root, an ancestor of nothing earlier; step 2 is on (0, 1), a descendant
+    # of step 1's root: rule (c). Step 3 is in wave 2: rule (a).
+    assert paper_batch_end(index, 0, 8) == 2
+    assert paper_batch_end(index, 1, 8) == 2
+    assert paper_batch_end(index, 2, 8) == 3
+    assert paper_batch_end(index, 0, 1) == 1             # rule (b)
+    comb = plan_index(COMB)
+    assert paper_batch_end(comb, 0, 3) == 3
+    with pytest.raises(TermesInputError):
+        paper_batch_end(comb, len(COMB.steps), 3)
+    with pytest.raises(TermesInputError):
+        paper_batch_end(comb, 0, 0)
+
+
+def test_two_steps_on_one_node_never_share_a_batch():
+    second = dataclasses.replace(RAMP.steps[2], id=1)
+    plan = dataclasses.replace(RAMP, steps=[RAMP.steps[0], second])
+    assert paper_batches(plan, 4) == [[0], [1]]
+
+
+@pytest.mark.parametrize('robots', [1, 2, 3, 5])
+def test_paper_batches_partition_the_plan_in_order(robots):
+    plan = make_plan(load_structure('stepped_pyramid'))
+    batches = paper_batches(plan, robots)
+    assert [i for b in batches for i in b] == list(range(len(plan.steps)))
+    index = plan_index(plan)
+    for b in batches:
+        assert len(b) <= robots
+        assert len({plan.steps[i].wave for i in b}) == 1
+        assert not any(index.depends(a, c) for a in b for c in b if a < c)
+    assert len(batches) == len(plan.steps) or robots > 1
+
+
+def test_paper_timing_longest_first_staggered_with_a_barrier():
+    plan = COMB
+    batches = [[0, 1, 2], [3]]
+    timed = paper_timing(plan, batches)
+    order = sorted(batches[0], key=lambda i: (-duration(plan.steps[i]), i))
+    assert [timed[i].robot for i in order] == [0, 1, 2]
+    assert [timed[i].start for i in order] == [0, 1, 2]
+    barrier = max(r + duration(plan.steps[i]) for r, i in enumerate(order))
+    assert timed[3] == Timed(3, 0, barrier)
+
+
+def test_the_paper_rules_can_break_physics_and_the_referee_says_so():
+    assert simulate(PAPER_TRAP).ok
+    sched = make_schedule(PAPER_TRAP, 2, 'paper')
+    assert sched.batches == [[0, 1], [2, 3], [4]]
+    result = replay(PAPER_TRAP, sched.timed, 2, collisions=False)
+    assert not result.ok and result.step_id == 2
+    assert 'cannot move to [0, 1] at height 2' in result.error
+    dag = make_schedule(PAPER_TRAP, 2, 'dag')
+    assert replay(PAPER_TRAP, dag.timed, 2).ok
+
+
+# --- DAG rules -------------------------------------------------------------------------------
+
+def test_dag_predecessors_of_the_ramp_plan():
+    # 1 writes the cell 0 reads; 2 reads what 1 wrote and writes what 0 wrote; 3 writes (0, 0),
+    # which 2 read.
+    assert dag_predecessors(RAMP) == [[], [0], [0, 1], [1, 2]]
+
+
+def test_dag_predecessors_capture_every_conflicting_pair():
+    plan = make_plan(load_structure('castle'))
+    preds = dag_predecessors(plan)
+    closure: list[set[int]] = []
+    for ps in preds:
+        mine = set(ps)
+        for p in ps:
+            mine |= closure[p]
+        closure.append(mine)
+    for i, a in enumerate(plan.steps):
+        for j in range(i):
+            b = plan.steps[j]
+            conflict = (b.cell == a.cell or b.cell in a.path or a.cell in b.path)
+            assert not conflict or j in closure[i], (j, i)
+
+
+@pytest.mark.parametrize('name', ['castle', 'stepped_pyramid', 'cube', 'giza_pyramid'])
+@pytest.mark.parametrize('robots', [1, 2, 3, 8])
+def test_dag_schedules_pass_the_referee(name, robots):
+    plan = make_plan(load_structure(name), tree='rbr')
+    sched = make_schedule(plan, robots, 'dag')
+    result = replay(plan, sched.timed, robots, collisions=True)
+    assert result.ok, result.error
+    assert sched.makespan == result.makespan >= lower_bound(plan, robots)['bound']
+    if robots == 1:
+        assert sched.makespan == sum(duration(s) for s in plan.steps)
+
+
+def test_a_tampered_dag_schedule_is_rejected():
+    plan = make_plan(load_structure('stepped_pyramid'), tree='rbr')
+    sched = make_schedule(plan, 3, 'dag')
+    assert replay(plan, sched.timed, 3).ok
+    # Move the last step to the very start: it adds a top block before the ramp below it.
+    tampered = sched.timed[:-1] + [sched.timed[-1]._replace(start=0, robot=3)]
+    result = replay(plan, tampered, 4)
+    assert not result.ok and result.time is not None
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(2, 5), st.integers(2, 5), st.integers(1, 4), st.integers(0, 2**16),
+       st.sampled_from(['mst', 'rbr', 'bfs']), st.integers(2, 6))
+def test_dag_schedules_of_random_structures_pass_the_referee(rows, cols, top, seed, tree,
+                                                             robots):
+    rng = np.random.default_rng(seed)
+    heights = np.where(rng.random((rows, cols)) < 0.4, 0, rng.integers(1, top + 1, (rows, cols)))
+    plan = make_plan(heights, tree=tree, seed=seed)
+    sched = make_schedule(plan, robots, 'dag')
+    result = replay(plan, sched.timed, robots)
+    assert result.ok, result.error
+
+
+# --- schedule file ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize('rules', ['paper', 'dag'])
+def test_schedule_round_trips_through_the_plan_file(rules):
+    plan = make_plan(load_structure('cross'))
+    sched = make_schedule(plan, 3, rules)
+    data = plan_to_dict(schedule_to_plan(plan, sched))
+    assert data['robots'] == 3 and data['rules'] == rules
+    assert data['stats']['makespan'] == sched.makespan
+    assert data['stats']['steps'] == len(plan.steps)
+    assert ('batches' in data) == (rules == 'paper')
+    assert all({'robot', 'start', 'end'} <= set(s) for s in data['steps'])
+    back = schedule_from_plan(plan_from_dict(data))
+    assert back.timed == sched.timed and back.makespan == sched.makespan
+    assert back.batches == sched.batches
+
+
+def test_schedule_from_a_plain_plan_is_an_input_error():
+    with pytest.raises(TermesInputError, match='no schedule'):
+        schedule_from_plan(RAMP)
+
+
+def test_make_schedule_rejects_bad_arguments():
+    with pytest.raises(TermesInputError):
+        make_schedule(RAMP, 0)
+    with pytest.raises(TermesInputError):
+        make_schedule(RAMP, 2, 'fast')
