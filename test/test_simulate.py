@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 
+from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 
 from termes_ros.planning.plan import Plan, Step
 from termes_ros.planning.simulate import (
-    GROUND, action_error, move_error, simulate, simulate_steps, step_error)
+    GROUND, action_error, move_error, path_is_walkable, simulate, simulate_steps, step_error)
 
 ENTRY = [(0, 0)]
 
@@ -169,6 +170,23 @@ def test_low_level_checks():
     assert action_error(grid, 'remove', (0, 0), (0, 1), entries) is None
     assert action_error(grid, 'add', GROUND, (0, 0), entries) is None
     assert 'unknown op' in action_error(grid, 'jump', GROUND, (0, 0), entries)
+
+
+@settings(max_examples=200, deadline=None, database=None)
+@given(grid=st.lists(st.lists(st.integers(0, 3), min_size=3, max_size=3), min_size=3,
+                     max_size=3),
+       start=st.tuples(st.integers(-1, 3), st.integers(-1, 3)),
+       moves=st.lists(st.sampled_from([(0, 1), (1, 0), (0, -1), (-1, 0), (1, 1), (0, 0)]),
+                      max_size=6))
+def test_fast_path_check_agrees_with_the_move_by_move_walk(grid, start, moves):
+    # Mostly 4-adjacent walks (some leaving the grid), with diagonal and null moves mixed in.
+    path = [start]
+    for dr, dc in moves:
+        path.append((path[-1][0] + dr, path[-1][1] + dc))
+    heights = np.array(grid)
+    route = [GROUND] + path
+    walkable = all(move_error(heights, a, b, {path[0]}) is None for a, b in zip(route, route[1:]))
+    assert path_is_walkable(heights, path) == walkable
 
 
 def test_simulate_steps_from_a_given_grid_does_not_modify_it():

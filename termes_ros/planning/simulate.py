@@ -134,6 +134,24 @@ def _walk_error(heights: np.ndarray, route: Sequence[Cell | None],
     return None
 
 
+def path_is_walkable(heights: np.ndarray, path: Sequence[Cell]) -> bool:
+    """True if a robot can walk ground -> ``path[0]`` -> ... -> ``path[-1]`` now.
+
+    The same rules as :func:`move_error` along the whole path (``path[0]`` is taken to be an
+    entry), checked with numpy in one pass: a fast certificate for the common legal case; the
+    move-by-move walk then only runs to explain a failure. O(len(path)).
+    """
+    cells = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    rows, cols = heights.shape
+    if (cells < 0).any() or (cells[:, 0] >= rows).any() or (cells[:, 1] >= cols).any():
+        return False
+    h = heights[cells[:, 0], cells[:, 1]]
+    if len(h) and h[0] > 1:
+        return False
+    steps = np.abs(np.diff(cells, axis=0)).sum(axis=1)
+    return bool((steps == 1).all() and (np.abs(np.diff(h)) <= 1).all())
+
+
 def step_error(heights: np.ndarray, step: Step, entries: Collection[Cell]) -> str | None:
     """Execute one whole step on ``heights`` (in place) if legal, else return why not.
 
@@ -150,7 +168,7 @@ def step_error(heights: np.ndarray, step: Step, entries: Collection[Cell]) -> st
     if path and path[0] not in entries:
         return f'{label}: the path starts at {_fmt(path[0])}, which is not an entry cell'
     route = [GROUND] + path
-    err = _walk_error(heights, route, entries)
+    err = None if path_is_walkable(heights, path) else _walk_error(heights, route, entries)
     if err:
         return f'{label} on the way in: {err}'
     err = action_error(heights, step.op, stand, step.cell, entries)
