@@ -10,7 +10,7 @@ import pytest
 
 from termes_ros.planning.plan import Plan, Step
 from termes_ros.planning.simulate import (
-    GROUND, action_error, move_error, path_is_walkable, simulate, simulate_steps, step_error)
+    GROUND, action_error, execute_step, move_error, path_is_walkable, simulate, simulate_steps)
 
 ENTRY = [(0, 0)]
 
@@ -130,6 +130,8 @@ def test_wave_parity_and_order():
     steps = [step(0, 1, 'add', (0, 0)), step(1, 1, 'remove', (0, 0))]
     result = simulate(plan_of([[0]], steps))
     assert not result.ok and result.step_id == 1 and 'wave 1 is odd' in result.error
+    result = simulate(plan_of([[0]], [step(0, 0, 'remove', (0, 0))]))
+    assert not result.ok and 'waves are numbered from 1' in result.error
     steps = [step(0, 3, 'add', (0, 0)), step(1, 1, 'add', (0, 0))]
     result = simulate(plan_of([[2]], steps))
     assert not result.ok and 'wave 1 comes after wave 3' in result.error
@@ -140,10 +142,10 @@ def test_a_failed_step_leaves_the_grid_unchanged():
     before = heights.copy()
     # In: ground 0 -> (0, 0) at 1 -> (0, 1) at 2 -> (1, 1) at 3; (1, 0) at 2 is not 4: illegal.
     bad = step(8, 2, 'remove', (1, 0), (0, 0), (0, 1), (1, 1))
-    assert 'cannot pick up from a cell of height 2' in step_error(heights, bad, {(0, 0)})
+    assert 'cannot pick up from a cell of height 2' in execute_step(heights, bad, {(0, 0)})
     assert (heights == before).all()
     good = step(9, 2, 'remove', (0, 1), (0, 0))
-    assert step_error(heights, good, {(0, 0)}) is None
+    assert execute_step(heights, good, {(0, 0)}) is None
     assert heights.tolist() == [[1, 1], [2, 3]]
 
 

@@ -152,7 +152,7 @@ def path_is_walkable(heights: np.ndarray, path: Sequence[Cell]) -> bool:
     return bool((steps == 1).all() and (np.abs(np.diff(h)) <= 1).all())
 
 
-def step_error(heights: np.ndarray, step: Step, entries: Collection[Cell]) -> str | None:
+def execute_step(heights: np.ndarray, step: Step, entries: Collection[Cell]) -> str | None:
     """Execute one whole step on ``heights`` (in place) if legal, else return why not.
 
     The robot walks ground -> ``path`` -> acts on ``step.cell`` -> walks ``path`` back -> ground.
@@ -181,6 +181,8 @@ def step_error(heights: np.ndarray, step: Step, entries: Collection[Cell]) -> st
 
 def _wave_error(step: Step, previous_wave: int) -> str | None:
     label = f'step {step.id} ({step.op} {_fmt(step.cell)})'
+    if step.wave < 1:
+        return f'{label}: wave {step.wave}; waves are numbered from 1'
     if step.wave < previous_wave:
         return f'{label}: wave {step.wave} comes after wave {previous_wave}'
     if step.op == ADD and step.wave % 2 == 0:
@@ -203,7 +205,7 @@ def simulate_steps(target: Sequence[Sequence[int]] | np.ndarray, entries: Iterab
     entry_set = {tuple(c) for c in entries}
     done, wave = 0, 0
     for step in steps:
-        err = _wave_error(step, wave) or step_error(grid, step, entry_set)
+        err = _wave_error(step, wave) or execute_step(grid, step, entry_set)
         if err:
             return SimulationResult(False, err, step.id, step.cell, grid, done)
         wave = step.wave
