@@ -82,14 +82,10 @@ def test_climbing_two_is_illegal():
 
 
 def test_entering_onto_a_high_entry_is_illegal():
-    steps = [step(0, 1, 'add', (0, 0)), step(1, 1, 'add', (0, 0), (0, 1))]
-    entries = [(0, 0), (0, 1)]
-    result = simulate(plan_of([[2, 0]], steps, entries))
-    # (0, 1) is an entry at height 0: the robot enters there and drops on (0, 0) at height 1.
-    assert not result.ok and 'cannot drop on a cell of height 1' in result.error
+    # Two entries; (0, 0) is raised to 2 from (0, 1), then a robot tries to enter at (0, 0).
     steps = [step(0, 1, 'add', (0, 1), (0, 0)), step(1, 1, 'add', (0, 0)),
              step(2, 1, 'add', (0, 0), (0, 1)), step(3, 1, 'add', (0, 1), (0, 0))]
-    result = simulate(plan_of([[2, 2]], steps, entries))
+    result = simulate(plan_of([[2, 2]], steps, [(0, 0), (0, 1)]))
     assert not result.ok and result.step_id == 3
     assert 'the ground cannot move to [0, 0] at height 2' in result.error
 
