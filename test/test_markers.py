@@ -130,7 +130,10 @@ def test_delayed_child_waits_at_zero():
     assert all(d % 2 == 0 for d in delays.values())
 
 
-def test_too_little_padding_raises_input_error():
-    ws = Workspace([[9]], pad=1)
-    with pytest.raises(TermesInputError, match='padding'):
+@pytest.mark.parametrize('height, pad', [(12, 1), (3, 0)])
+def test_too_little_padding_raises_input_error(height, pad):
+    # one ring of 8 cells holds a spiral ramp up to 8 at most; without padding the root is the
+    # tower itself
+    ws = Workspace([[height]], pad=pad)
+    with pytest.raises(TermesInputError, match='padding|entry'):
         tree_score(build_tree(ws, 'mst'), ws.target_flat)

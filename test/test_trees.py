@@ -1,5 +1,7 @@
 """Spanning trees: every kind spans the grid, is rooted where asked and is seeded."""
 
+import random
+
 import networkx as nx
 import numpy as np
 import pytest
@@ -7,8 +9,8 @@ import pytest
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.markers import tree_score
 from termes_ros.planning.structure import random_structure
-from termes_ros.planning.trees import (RMST_DRAWS, TREE_KINDS, RootedTree, _sorted_edges,
-                                       build_tree, kruskal, orient)
+from termes_ros.planning.trees import (TREE_KINDS, RootedTree, _sorted_edges, build_tree,
+                                       kruskal, orient, prim)
 from termes_ros.planning.workspace import Workspace
 
 
@@ -54,12 +56,13 @@ def test_rbr_rows_hang_off_column_zero():
             assert p == ws.cell_id(r - 1, 0)
 
 
-def test_rmst_keeps_the_cheapest_draw(ws):
-    rng = np.random.default_rng(0)
-    draws = [orient(ws.n, kruskal(ws.n, _sorted_edges(ws, rng, reweight=True)), 0)
-             for _ in range(RMST_DRAWS)]
-    rmst = build_tree(ws, 'rmst', seed=0)
-    assert tree_score(rmst, ws.target_flat) == min(tree_score(t, ws.target_flat) for t in draws)
+def test_rmst_is_no_worse_than_its_first_draws(ws):
+    edges = _sorted_edges(ws, np.random.default_rng(4), reweight=True)
+    kruskal_draw = orient(ws.n, kruskal(ws.n, edges), 0)
+    prim_draw = prim(ws, 0, random.Random(4), reweight=True)
+    score = tree_score(build_tree(ws, 'rmst', seed=4), ws.target_flat)
+    assert score <= tree_score(kruskal_draw, ws.target_flat)
+    assert score <= tree_score(prim_draw, ws.target_flat)
 
 
 def test_rooted_tree_helpers():

@@ -2,16 +2,19 @@
 
 Tree kinds (``build_tree``):
 
-- ``mst``: minimum spanning tree, edge weight ``|H(u) - H(v)|`` on the padded target, ties
-  broken at random (seeded).
+- ``mst``: minimum spanning tree, edge weight ``|H(u) - H(v)|`` on the padded target, grown by
+  Prim's algorithm from the root. Ties matter (most padding and empty-cell edges weigh 0):
+  among equal weights the most recently reached frontier edge goes first (the tree grows
+  depth-first, in long paths), neighbours are visited in seeded random order. On the Table 1
+  instances this gives about 3% fewer steps than Kruskal with uniformly random ties.
 - ``rbr``: row by row; every row is a horizontal path and the rows hang off column 0.
-- ``rmst``: reweighted MST (our design; the paper's weights are unpublished). The MST leaves a
-  lot to chance: most edges of the padding and of the empty cells weigh 0, and the DP score of
-  MSTs that differ only in those ties varies by 10% and more. RMST draws ``RMST_DRAWS`` MSTs
-  whose weights are ``|H(u) - H(v)|`` refined by ``-min(H(u), H(v))`` (among equal differences
-  join taller cells first, so a tower hangs off its tallest neighbours, its natural ramp) and
-  then by random noise, scores each with the marker DP and keeps the cheapest. Measured against
-  MST by ``termes bench trees`` (about 3% fewer steps at 30% empty, 8% at 70%).
+- ``rmst``: reweighted MST (our design; the paper's weights are unpublished). The DP score of
+  MSTs that differ only in their ties varies by 10% and more, so RMST draws ``RMST_DRAWS``
+  minimum spanning trees under the weight ``|H(u) - H(v)|`` refined by ``-min(H(u), H(v))``
+  (among equal differences join taller cells first, so a tower hangs off its tallest
+  neighbours, its natural ramp) and then by seeded noise, alternately by Kruskal (random
+  ties) and by Prim (depth-first ties), scores each with the marker DP and keeps the cheapest.
+  Measured against MST by ``termes bench trees``.
 - ``bfs``: breadth-first tree from the root, neighbour order shuffled (seeded).
 - ``random``: uniform random spanning tree (Wilson's algorithm, seeded).
 
@@ -22,6 +25,7 @@ from __future__ import annotations
 
 from collections import deque
 from functools import cached_property
+import heapq
 import random
 
 import numpy as np
@@ -30,7 +34,7 @@ from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.workspace import Workspace
 
 TREE_KINDS = ('mst', 'rbr', 'rmst', 'bfs', 'random')
-RMST_DRAWS = 8
+RMST_DRAWS = 12
 
 
 class RootedTree:
@@ -149,7 +153,7 @@ def kruskal(n: int, edges: list[tuple[int, int]]) -> list[tuple[int, int]]:
 
 def _sorted_edges(ws: Workspace, rng: np.random.Generator,
                   reweight: bool) -> list[tuple[int, int]]:
-    """Grid edges sorted by the MST (or RMST) key, random order among equal keys."""
+    """Grid edges sorted by ``|dH|`` (then ``-min(H)`` if ``reweight``), ties in random order."""
     edges = ws.edges
     h = np.asarray(ws.target_flat, dtype=np.int64)
     a = np.fromiter((e[0] for e in edges), dtype=np.int64, count=len(edges))
@@ -160,6 +164,34 @@ def _sorted_edges(ws: Workspace, rng: np.random.Generator,
     keys.append(np.abs(h[a] - h[b]))
     order = np.lexsort(keys)
     return [edges[k] for k in order]
+
+
+def prim(ws: Workspace, root: int, rng: random.Random, reweight: bool = False) -> RootedTree:
+    """Minimum spanning tree by Prim from ``root``: weight ``|dH|`` (then ``-min(H)`` if
+    ``reweight``), later-pushed edges first among ties, neighbours in ``rng`` order. O(E log E).
+    """
+    h = ws.target_flat
+    parent = [-2] * ws.n
+    parent[root] = -1
+    heap: list[tuple[int, int, int, int, int]] = []
+    count = 0
+    v = root
+    while True:
+        nbrs = ws.neighbors(v)
+        rng.shuffle(nbrs)
+        hv = h[v]
+        for w in nbrs:
+            if parent[w] == -2:
+                hw = h[w]
+                count -= 1
+                heapq.heappush(heap, (abs(hv - hw), -min(hv, hw) if reweight else 0, count, v, w))
+        while heap and parent[heap[0][4]] != -2:
+            heapq.heappop(heap)
+        if not heap:
+            break
+        _, _, _, u, v = heapq.heappop(heap)
+        parent[v] = u
+    return RootedTree(parent, root)
 
 
 def _rbr_edges(ws: Workspace) -> list[tuple[int, int]]:
@@ -210,9 +242,13 @@ def _rmst(ws: Workspace, root: int, seed: int) -> RootedTree:
     from termes_ros.planning.markers import tree_score
 
     rng = np.random.default_rng(seed)
+    order = random.Random(seed)
     best, best_score = None, None
-    for _ in range(RMST_DRAWS):
-        tree = orient(ws.n, kruskal(ws.n, _sorted_edges(ws, rng, reweight=True)), root)
+    for k in range(RMST_DRAWS):
+        if k % 2:
+            tree = prim(ws, root, order, reweight=True)
+        else:
+            tree = orient(ws.n, kruskal(ws.n, _sorted_edges(ws, rng, reweight=True)), root)
         score = tree_score(tree, ws.target_flat)
         if best_score is None or score < best_score:
             best, best_score = tree, score
@@ -230,10 +266,10 @@ def build_tree(ws: Workspace, kind: str = 'mst', seed: int = 0,
         root = ws.cell_of(int(root))
     root_id = ws.root_id(root)
     if kind == 'mst':
-        edges = kruskal(ws.n, _sorted_edges(ws, np.random.default_rng(seed), reweight=False))
-    elif kind == 'rmst':
+        return prim(ws, root_id, random.Random(seed))
+    if kind == 'rmst':
         return _rmst(ws, root_id, seed)
-    elif kind == 'rbr':
+    if kind == 'rbr':
         edges = _rbr_edges(ws)
     elif kind == 'bfs':
         edges = _bfs_edges(ws, root_id, random.Random(seed))
