@@ -1,0 +1,27 @@
+# A complete construction plan (termes-plan/1) and the rules it is to be run under.
+# Published latched (RELIABLE + TRANSIENT_LOCAL) on /termes/plan.
+string RULES_PAPER="paper"
+string RULES_DAG="dag"
+
+std_msgs/Header header
+# Content hash of target, entries, tree and steps (termes_ros.planning.plan.plan_id).
+string plan_id
+# Where the structure came from (file path or built-in name), for people.
+string structure_name
+# The user's structure, unpadded.
+termes_msgs/HeightMap structure
+# Rings of empty cells added on every side of the structure.
+uint32 pad
+# The padded target: the heights the world must end with.
+termes_msgs/HeightMap target
+# Cells where robots enter from and leave to the reservoir.
+termes_msgs/Cell[] entries
+# Tree kind the plan was made on (mst, rbr, rmst, bfs, random) and the tree itself.
+string tree
+termes_msgs/TreeEdge[] tree_edges
+# Every step, in sequential execution order.
+termes_msgs/Step[] steps
+# Robot count the batches were cut for, and the synchronization rules (RULES_*).
+uint32 robots
+string rules
+termes_msgs/PlanStats stats

@@ -1,0 +1,13 @@
+# The simulated world's ground truth; published by the world node on /termes/world/state.
+std_msgs/Header header
+# The plan whose grid this is ("" before the first plan).
+string plan_id
+termes_msgs/HeightMap heights
+termes_msgs/RobotPose[] robots
+# Physical actions accepted and refused so far, and the last refusal's reason.
+uint32 actions_accepted
+uint32 actions_refused
+string last_refusal
+# Blocks dropped on the grid and picked up from it.
+uint32 blocks_dropped
+uint32 blocks_picked_up

@@ -1,0 +1,229 @@
+"""One robot's work loop: register, claim a step, execute it on the driver, report (ROS-free).
+
+The agent node runs :meth:`Agent.run` in a worker thread with links to the coordinator's
+services; tests run whole teams in one process with links straight onto a
+:class:`~termes_ros.fleet.coordinator.Coordinator` and a :class:`~termes_ros.fleet.world.World`.
+
+A step is executed as the seed describes it. ``add``: take a block at the reservoir, walk the
+path (entry .. the cell to act from), drop on the target, walk back, leave. ``remove``: walk the
+path, pick up from the target, walk back, leave, return the block to the reservoir. An empty
+path means acting on the entry cell from the ground. If an action is refused the step is
+reported failed (or done, when its block already moved) and the robot walks back to the
+reservoir; a robot that cannot get back stops (mode ``failed``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+import time
+from typing import Callable, Optional, Protocol
+
+from termes_ros.fleet.coordinator import Ack, ASSIGNED, Claim, FINISHED, Registration
+from termes_ros.fleet.driver import RobotDriver
+from termes_ros.fleet.world import Outcome
+from termes_ros.planning.plan import ADD, Cell, Step
+
+STARTING = 'starting'
+IDLE = 'idle'
+WAITING = 'waiting'
+WORKING = 'working'
+DONE = 'finished'
+FAILED = 'failed'
+
+NO_STEP = -1
+
+
+class CoordinatorLink(Protocol):
+    """The coordinator's services as one robot sees them (None: no answer in time)."""
+
+    def register(self, plan_id: str) -> Optional[Registration]:
+        """Join and get a session."""
+
+    def claim(self, session: str, request_id: int, wait_seconds: float) -> Optional[Claim]:
+        """Ask for the next step, letting the coordinator hold the answer ``wait_seconds``."""
+
+    def report(self, session: str, request_id: int, plan_id: str, step_id: int, done: bool,
+               detail: str) -> Optional[Ack]:
+        """Report the claimed step's outcome."""
+
+
+@dataclass(frozen=True)
+class AgentState:
+    """What the agent publishes about its robot (times in seconds since the epoch)."""
+
+    mode: str = STARTING
+    detail: str = ''
+    plan_id: str = ''
+    cell: Optional[Cell] = None
+    height: int = 0
+    carrying: bool = False
+    step_id: int = NO_STEP
+    batch: int = 0
+    step_started: float = 0.0
+    last_step_id: int = NO_STEP
+    last_step_started: float = 0.0
+    last_step_finished: float = 0.0
+    steps_done: int = 0
+
+
+class Agent:
+    """Drives one robot through the build; ``publish`` receives every new :class:`AgentState`."""
+
+    def __init__(self, coordinator: CoordinatorLink, driver: RobotDriver,
+                 publish: Callable[[AgentState], None], clock: Callable[[], float] = time.time,
+                 claim_wait: float = 1.0, retry_seconds: float = 0.5,
+                 sleep: Callable[[float], None] = time.sleep) -> None:
+        self._coord = coordinator
+        self._driver = driver
+        self._publish = publish
+        self._clock = clock
+        self._claim_wait = claim_wait
+        self._retry = retry_seconds
+        self._sleep = sleep
+        self._session = ''
+        self._request = 0
+        self.state = AgentState()
+
+    @property
+    def session(self) -> str:
+        """The current session token ('' when not registered)."""
+        return self._session
+
+    def _set(self, **changes) -> None:
+        new = replace(self.state, **changes)
+        if new != self.state:
+            self.state = new
+            self._publish(new)
+
+    def _next_request(self) -> int:
+        self._request += 1
+        return self._request
+
+    def run(self, should_stop: Callable[[], bool]) -> str:
+        """Work until the build is finished, the robot fails, or ``should_stop()``; final mode."""
+        while not should_stop() and self.state.mode not in (DONE, FAILED):
+            self.work_once()
+        return self.state.mode
+
+    def work_once(self) -> bool:
+        """One round: (re)register if needed, claim, execute and report. True if a step ran."""
+        if not self._session and not self._register():
+            return False
+        claim = self._coord.claim(self._session, self._next_request(), self._claim_wait)
+        if claim is None or not claim.accepted:
+            self._session = '' if claim is not None else self._session
+            self._set(mode=WAITING, detail=claim.reason if claim else 'coordinator not answering')
+            self._sleep(self._retry)
+            return False
+        if claim.status == FINISHED:
+            self._set(mode=DONE, detail=claim.reason)
+            return False
+        if claim.status != ASSIGNED:
+            self._set(mode=WAITING, detail=claim.reason)
+            return False
+        self._execute(claim.step, claim.batch)
+        return True
+
+    def _register(self) -> bool:
+        reg = self._coord.register(self.state.plan_id)
+        if reg is None or not reg.accepted:
+            self._set(mode=WAITING, detail=reg.reason if reg else 'coordinator not answering')
+            self._sleep(self._retry)
+            return False
+        self._session = reg.session
+        self._set(mode=IDLE, detail='', plan_id=reg.plan_id)
+        return True
+
+    def _execute(self, step: Step, batch: int) -> None:
+        started = self._clock()
+        self._set(mode=WORKING, detail='', step_id=step.id, batch=batch, step_started=started)
+        error, block_moved = self._perform(step)
+        finished = self._clock()
+        self._set(mode=IDLE if not error else FAILED, detail=error or '', step_id=NO_STEP,
+                  last_step_id=step.id, last_step_started=started, last_step_finished=finished,
+                  steps_done=self.state.steps_done + (1 if block_moved else 0))
+        self._report(step, block_moved, error or '')
+        if error:
+            self._set(mode=IDLE if self._recover(step) else FAILED)
+
+    def _report(self, step: Step, done: bool, detail: str) -> None:
+        """Report until the coordinator answers (a lost answer is retried with a new id)."""
+        while True:
+            ack = self._coord.report(self._session, self._next_request(), self.state.plan_id,
+                                     step.id, done, detail)
+            if ack is not None:
+                if not ack.accepted:
+                    self._session = ''
+                    self._set(detail=f'report of step {step.id} refused: {ack.reason}')
+                return
+            self._sleep(self._retry)
+
+    def _track(self, outcome: Outcome) -> Optional[str]:
+        self.state = replace(self.state, cell=outcome.cell, height=outcome.height,
+                             carrying=outcome.carrying)
+        return None if outcome.accepted else outcome.reason
+
+    def _perform(self, step: Step) -> tuple[Optional[str], bool]:
+        """Run the step's actions; (first refusal or None, whether the block moved)."""
+        d = self._driver
+        path = list(step.path)
+        back = path[-2::-1]
+        there = [lambda: d.move(path)] if path else []
+        home = ([lambda: d.move(back)] if back else []) + ([d.leave] if path else [])
+        if step.op == ADD:
+            before = [lambda: d.pick_up(None, reservoir=True)] + there
+            act = lambda: d.drop(step.cell)  # noqa: E731 - one action of the sequence
+            after = home
+        else:
+            before = there
+            act = lambda: d.pick_up(step.cell)  # noqa: E731
+            after = home + [lambda: d.drop(None, reservoir=True)]
+        for action in before:
+            err = self._track(action())
+            if err:
+                return err, False
+        err = self._track(act())
+        if err:
+            return err, False
+        for action in after:
+            err = self._track(action())
+            if err:
+                return err, True
+        return None, True
+
+    def _recover(self, step: Step) -> bool:
+        """After a refusal: walk back along the step's path, leave, return any block. True if
+        the robot is back at the reservoir, empty-handed."""
+        d = self._driver
+        path = list(step.path)
+        if self.state.cell is not None:
+            if self.state.cell not in path:
+                return False
+            i = path.index(self.state.cell)
+            if i and self._track(d.move(path[i - 1::-1])):
+                return False
+            if self._track(d.leave()):
+                return False
+        return not (self.state.carrying and self._track(d.drop(None, reservoir=True)))
+
+
+class LocalCoordinatorLink:
+    """A CoordinatorLink straight onto an in-process Coordinator (tests, offline runs)."""
+
+    def __init__(self, coordinator, robot_id: str) -> None:
+        self._coordinator = coordinator
+        self._robot_id = robot_id
+
+    def register(self, plan_id: str) -> Registration:
+        """See :meth:`CoordinatorLink.register`."""
+        return self._coordinator.register(self._robot_id, plan_id)
+
+    def claim(self, session: str, request_id: int, wait_seconds: float) -> Claim:
+        """See :meth:`CoordinatorLink.claim` (never holds: the caller is the only thread)."""
+        return self._coordinator.claim(self._robot_id, session, request_id)
+
+    def report(self, session: str, request_id: int, plan_id: str, step_id: int, done: bool,
+               detail: str) -> Ack:
+        """See :meth:`CoordinatorLink.report`."""
+        return self._coordinator.report(self._robot_id, session, request_id, step_id, done,
+                                        plan_id)

@@ -1,0 +1,147 @@
+"""The simulated world's ground truth: block heights and robot positions (ROS-free).
+
+Every physical action is checked by the simulator's physics (:func:`simulate.move_error` and
+:func:`simulate.action_error`, never a copy of them) and refused with a reason when illegal; a
+refused action changes nothing. A robot first appears at the reservoir, off the grid, empty.
+
+Actions: ``move(path)`` walks cell by cell (from the reservoir the first cell must be an entry);
+``leave()`` steps from an entry cell back to the reservoir; ``pick_up`` / ``drop`` act on an
+adjacent cell (or, from the ground, on an entry cell), or at the reservoir. Collisions between
+robots are not modelled (as in the seed). Each action costs O(length of its path).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable, Optional, Sequence
+
+import numpy as np
+
+from termes_ros.planning.plan import ADD, Cell, REMOVE
+from termes_ros.planning.simulate import action_error, apply_action, GROUND, move_error
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """Answer to an action and where the robot is afterwards (``cell`` None: at the reservoir)."""
+
+    accepted: bool
+    reason: str
+    cell: Optional[Cell]
+    height: int
+    carrying: bool
+
+
+@dataclass
+class RobotBody:
+    """A robot as the world sees it."""
+
+    cell: Optional[Cell] = GROUND
+    carrying: bool = False
+
+
+class World:
+    """Heights of a ``rows`` x ``cols`` grid (all 0 at the start) and the robots on it."""
+
+    def __init__(self, rows: int, cols: int, entries: Iterable[Cell]) -> None:
+        self.heights = np.zeros((rows, cols), dtype=np.int64)
+        self.entries = {tuple(c) for c in entries}
+        self.robots: dict[str, RobotBody] = {}
+        self.accepted = 0
+        self.refused = 0
+        self.last_refusal = ''
+        self.dropped = 0
+        self.picked_up = 0
+        self.taken_from_reservoir = 0
+        self.returned_to_reservoir = 0
+        self.held_by_retired = 0
+
+    def robot(self, robot_id: str) -> RobotBody:
+        """The robot's body; a robot never seen is at the reservoir (recorded once it acts)."""
+        return self.robots.get(robot_id) or RobotBody()
+
+    def _answer(self, robot_id: str, reason: Optional[str],
+                body: Optional[RobotBody] = None) -> Outcome:
+        """Count the answer; an accepted action records the (possibly new) robot's body."""
+        body = body or self.robot(robot_id)
+        if reason:
+            self.refused += 1
+            self.last_refusal = f'{robot_id}: {reason}'
+        else:
+            self.accepted += 1
+            self.robots[robot_id] = body
+        height = 0 if body.cell is GROUND else int(self.heights[body.cell])
+        return Outcome(not reason, reason or '', body.cell, height, body.carrying)
+
+    def move(self, robot_id: str, path: Sequence[Cell]) -> Outcome:
+        """Walk through ``path`` one move at a time; refused as a whole if any move is illegal."""
+        body = self.robot(robot_id)
+        if not path:
+            return self._answer(robot_id, 'a move needs at least one cell')
+        here = body.cell
+        for cell in path:
+            cell = tuple(cell)
+            err = move_error(self.heights, here, cell, self.entries)
+            if err:
+                return self._answer(robot_id, err)
+            here = cell
+        body.cell = here
+        return self._answer(robot_id, None, body)
+
+    def leave(self, robot_id: str) -> Outcome:
+        """Step off the grid from an entry cell to the reservoir."""
+        body = self.robot(robot_id)
+        if body.cell is GROUND:
+            return self._answer(robot_id, 'the robot is already off the grid')
+        err = move_error(self.heights, body.cell, GROUND, self.entries)
+        if not err:
+            body.cell = GROUND
+        return self._answer(robot_id, err, body)
+
+    def pick_up(self, robot_id: str, cell: Optional[Cell], reservoir: bool = False) -> Outcome:
+        """Take a block from ``cell`` (or from the reservoir)."""
+        return self._block(robot_id, REMOVE, cell, reservoir)
+
+    def drop(self, robot_id: str, cell: Optional[Cell], reservoir: bool = False) -> Outcome:
+        """Put the carried block on ``cell`` (or back in the reservoir)."""
+        return self._block(robot_id, ADD, cell, reservoir)
+
+    def _block(self, robot_id: str, op: str, cell: Optional[Cell], reservoir: bool) -> Outcome:
+        body = self.robot(robot_id)
+        if op == ADD and not body.carrying:
+            return self._answer(robot_id, 'the robot carries no block to drop')
+        if op == REMOVE and body.carrying:
+            return self._answer(robot_id, 'the robot already carries a block')
+        if reservoir:
+            if body.cell is not GROUND:
+                return self._answer(robot_id, 'the reservoir is reachable only off the grid')
+            if op == ADD:
+                self.returned_to_reservoir += 1
+            else:
+                self.taken_from_reservoir += 1
+        else:
+            err = action_error(self.heights, op, body.cell, tuple(cell), self.entries)
+            if err:
+                return self._answer(robot_id, err)
+            apply_action(self.heights, op, tuple(cell))
+            if op == ADD:
+                self.dropped += 1
+            else:
+                self.picked_up += 1
+        body.carrying = op == REMOVE
+        return self._answer(robot_id, None, body)
+
+    def retire(self, robot_id: str) -> Outcome:
+        """Take a robot that is gone (its lease lapsed) off the world, wherever it stands.
+
+        A block it carried is counted in ``held_by_retired``, so that blocks taken from the
+        reservoir minus blocks returned always equal the blocks on the grid plus the blocks
+        carried by robots, alive or retired. Should the robot act again it starts afresh at the
+        reservoir, empty-handed, so a robot wrongly thought dead cannot finish its old step.
+        """
+        body = self.robots.pop(robot_id, None)
+        if body is None:
+            return self._answer(robot_id, f'robot {robot_id!r} is not in the world')
+        self.held_by_retired += body.carrying
+        self.accepted += 1
+        return Outcome(True, '', GROUND, 0, False)

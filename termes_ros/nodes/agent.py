@@ -1,0 +1,200 @@
+"""The ``agent`` node: one robot, in its own namespace, working the build (fleet.agent.Agent).
+
+Parameters: ``robot_id`` (default: the namespace without '/', else ``robot1``), ``driver``
+(``simulated``; see docs/nodes.md for real hardware), ``move_seconds`` / ``pickup_seconds`` /
+``drop_seconds`` (simulated driver, zero allowed), ``claim_wait``, ``service_timeout``,
+``state_rate``. Publishes ``<namespace>/state`` (RobotState; on every change and at
+``state_rate`` Hz; RELIABLE + TRANSIENT_LOCAL, deep history, so observers miss nothing).
+
+Concurrency: the work loop runs in a worker thread and calls the coordinator's and the world's
+services with blocking ``Client.call``; it is no executor callback, so it cannot block one. The
+executor (one thread) serves the clients' responses, the state timer and the heartbeat timer;
+the heartbeat is a coroutine awaiting its own client in its own callback group, so it never
+waits on a group it holds.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Optional, Sequence
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from termes_msgs.msg import RobotState
+from termes_msgs.srv import ClaimStep, Heartbeat, RegisterRobot, ReportStep, WorldAction
+
+from termes_ros.fleet import coordinator as rules
+from termes_ros.fleet.agent import Agent, AgentState
+from termes_ros.fleet.driver import LEAVE, MOVE, PICK_UP, SimulatedDriver
+from termes_ros.fleet.world import Outcome
+from termes_ros.nodes import common
+from termes_ros.nodes.convert import cell_msg, cell_of, step_of
+from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.plan import Cell
+
+_STATUS = {ClaimStep.Response.STATUS_ASSIGNED: rules.ASSIGNED,
+           ClaimStep.Response.STATUS_WAIT: rules.WAIT,
+           ClaimStep.Response.STATUS_FINISHED: rules.FINISHED,
+           ClaimStep.Response.STATUS_NO_PLAN: rules.NO_PLAN}
+_ACTIONS = {MOVE: WorldAction.Request.ACTION_MOVE, LEAVE: WorldAction.Request.ACTION_LEAVE,
+            PICK_UP: WorldAction.Request.ACTION_PICK_UP}
+
+
+def _time(seconds: float) -> Time:
+    sec = int(seconds)
+    return Time(sec=sec, nanosec=int((seconds - sec) * 1e9))
+
+
+class _Services:
+    """Blocking service calls from the worker thread (None when no answer in time)."""
+
+    def __init__(self, node: Node, timeout: float) -> None:
+        group = MutuallyExclusiveCallbackGroup()
+        self._timeout = timeout
+        self.register = node.create_client(RegisterRobot, common.REGISTER_SERVICE,
+                                           callback_group=group)
+        self.claim = node.create_client(ClaimStep, common.CLAIM_SERVICE, callback_group=group)
+        self.report = node.create_client(ReportStep, common.REPORT_SERVICE, callback_group=group)
+        self.world = node.create_client(WorldAction, common.WORLD_ACTION_SERVICE,
+                                        callback_group=group)
+
+    def call(self, client, request, extra_wait: float = 0.0):
+        if not client.wait_for_service(timeout_sec=self._timeout):
+            return None
+        return client.call(request, timeout_sec=self._timeout + extra_wait)
+
+
+class RosCoordinatorLink:
+    """CoordinatorLink over the coordinator node's services."""
+
+    def __init__(self, services: _Services, robot_id: str) -> None:
+        self._s = services
+        self._id = robot_id
+
+    def register(self, plan_id: str) -> Optional[rules.Registration]:
+        r = self._s.call(self._s.register, RegisterRobot.Request(robot_id=self._id,
+                                                                 plan_id=plan_id))
+        return None if r is None else rules.Registration(r.accepted, r.reason, r.session,
+                                                         r.plan_id, r.lease_seconds)
+
+    def claim(self, session: str, request_id: int, wait_seconds: float) -> Optional[rules.Claim]:
+        r = self._s.call(self._s.claim, ClaimStep.Request(robot_id=self._id, session=session,
+                                                          request_id=request_id,
+                                                          wait_seconds=wait_seconds),
+                         extra_wait=wait_seconds)
+        if r is None:
+            return None
+        step = step_of(r.step) if r.status == ClaimStep.Response.STATUS_ASSIGNED else None
+        return rules.Claim(r.accepted, r.reason, _STATUS.get(r.status, rules.WAIT), step,
+                           r.batch)
+
+    def report(self, session: str, request_id: int, plan_id: str, step_id: int, done: bool,
+               detail: str) -> Optional[rules.Ack]:
+        outcome = ReportStep.Request.OUTCOME_DONE if done else ReportStep.Request.OUTCOME_FAILED
+        r = self._s.call(self._s.report, ReportStep.Request(
+            robot_id=self._id, session=session, request_id=request_id, plan_id=plan_id,
+            step_id=step_id, outcome=outcome, detail=detail))
+        return None if r is None else rules.Ack(r.accepted, r.reason)
+
+
+class RosWorldLink:
+    """WorldLink over the world node's action service."""
+
+    def __init__(self, services: _Services, robot_id: str) -> None:
+        self._s = services
+        self._id = robot_id
+        self._request = 0
+
+    def __call__(self, action: str, path: Sequence[Cell] = (), cell: Optional[Cell] = None,
+                 reservoir: bool = False) -> Outcome:
+        self._request += 1
+        req = WorldAction.Request(robot_id=self._id, request_id=self._request,
+                                  action=_ACTIONS.get(action, WorldAction.Request.ACTION_DROP),
+                                  path=[cell_msg(c) for c in path], reservoir=reservoir)
+        if cell is not None:
+            req.cell = cell_msg(cell)
+        r = self._s.call(self._s.world, req)
+        if r is None:
+            return Outcome(False, 'world not answering', None, 0, False)
+        return Outcome(r.accepted, r.reason, cell_of(r.position) if r.on_grid else None,
+                       r.height, r.carrying_block)
+
+
+class AgentNode(Node):
+    """One robot's agent; the work loop starts in a worker thread once the node is up."""
+
+    def __init__(self) -> None:
+        super().__init__('agent')
+        default_id = self.get_namespace().strip('/').replace('/', '_') or 'robot1'
+        self.robot_id = common.declare(self, 'robot_id', default_id, 'id of this robot')
+        driver = common.declare(self, 'driver', 'simulated', 'robot driver: simulated')
+        move = common.declare(self, 'move_seconds', 0.0, 'simulated time per move, s')
+        pickup = common.declare(self, 'pickup_seconds', 0.0, 'simulated time per pickup, s')
+        drop = common.declare(self, 'drop_seconds', 0.0, 'simulated time per drop, s')
+        claim_wait = common.declare(self, 'claim_wait', 1.0,
+                                    'longest time the coordinator may hold a claim, s')
+        timeout = common.declare(self, 'service_timeout', 5.0, 'service answer timeout, s')
+        rate = common.declare(self, 'state_rate', 1.0, 'steady state publishing rate, Hz')
+        if driver != 'simulated':
+            raise TermesInputError(f'unknown driver {driver!r} (available: simulated)')
+        services = _Services(self, timeout)
+        self._state_pub = self.create_publisher(RobotState, common.ROBOT_STATE_TOPIC,
+                                                common.latched(common.ROBOT_STATE_DEPTH))
+        self._lock = threading.Lock()
+        self.agent = Agent(RosCoordinatorLink(services, self.robot_id),
+                           SimulatedDriver(RosWorldLink(services, self.robot_id), move, pickup,
+                                           drop),
+                           self._publish, claim_wait=claim_wait)
+        self._heartbeat = self.create_client(Heartbeat, common.HEARTBEAT_SERVICE,
+                                             callback_group=MutuallyExclusiveCallbackGroup())
+        self.create_timer(1.0 / rate, lambda: self._publish(self.agent.state))
+        self.create_timer(1.0, self._beat, callback_group=MutuallyExclusiveCallbackGroup())
+        self._stop = threading.Event()
+        self._worker = threading.Thread(target=self._work, name=f'{self.robot_id}-work',
+                                        daemon=True)
+        self._worker.start()
+
+    def _work(self) -> None:
+        mode = self.agent.run(lambda: self._stop.is_set() or not rclpy.ok())
+        self.get_logger().info(f'{self.robot_id} stopped: {mode}')
+
+    async def _beat(self) -> None:
+        """Renew the lease between requests (the coordinator renews it on every request too)."""
+        session = self.agent.session
+        if not session or not self._heartbeat.service_is_ready():
+            return
+        await self._heartbeat.call_async(Heartbeat.Request(robot_id=self.robot_id,
+                                                           session=session))
+
+    def _publish(self, state: AgentState) -> None:
+        msg = RobotState(robot_id=self.robot_id, mode=state.mode, detail=state.detail,
+                         plan_id=state.plan_id, on_grid=state.cell is not None,
+                         height=state.height, carrying_block=state.carrying,
+                         step_id=state.step_id, batch=state.batch,
+                         step_started=_time(state.step_started),
+                         last_step_id=state.last_step_id,
+                         last_step_started=_time(state.last_step_started),
+                         last_step_finished=_time(state.last_step_finished),
+                         steps_done=state.steps_done)
+        if state.cell is not None:
+            msg.cell = cell_msg(state.cell)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        with self._lock:
+            self._state_pub.publish(msg)
+
+    def destroy_node(self) -> None:
+        """Stop the work loop before the node goes."""
+        self._stop.set()
+        self._worker.join(timeout=2.0)
+        super().destroy_node()
+
+
+def main(args: Optional[list[str]] = None) -> int:
+    """Console entry point ``agent``."""
+    return common.run(AgentNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

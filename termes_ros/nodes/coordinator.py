@@ -1,0 +1,225 @@
+"""The ``coordinator`` node: a thin rclpy shell over :class:`fleet.coordinator.Coordinator`.
+
+Services (under ``/termes/coordinator/``): ``register`` (RegisterRobot), ``heartbeat``
+(Heartbeat), ``claim`` (ClaimStep), ``report`` (ReportStep), ``reset`` (ResetBuild).
+Subscribes to ``/termes/plan`` (latched) and ``/termes/world/state`` (for reconciling the steps
+of robots that lost their lease). Publishes ``/termes/progress`` (PlanProgress) on change (at
+most ``progress_max_rate`` Hz) and at ``progress_rate`` Hz.
+
+Concurrency: one SingleThreadedExecutor, every callback in one Reentrant group. A claim that
+finds nothing ready is a coroutine that waits (up to ``max_claim_wait`` seconds) for a report to
+change that, so robots do not poll; since all callbacks run on one thread and interleave only at
+that await, the rules object needs no lock, and no callback waits on another that cannot run.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Optional
+
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from rclpy.task import Future
+from termes_msgs.msg import Plan as PlanMsg, PlanProgress, WorldState
+from termes_msgs.srv import ClaimStep, Heartbeat, RegisterRobot, ReportStep, ResetBuild
+
+from termes_ros.fleet import coordinator as rules
+from termes_ros.fleet.journal import Journal
+from termes_ros.nodes import common
+from termes_ros.nodes.convert import matrix_of, plan_of, step_msg
+from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.plan import plan_id
+
+_STATUS = {rules.ASSIGNED: ClaimStep.Response.STATUS_ASSIGNED,
+           rules.WAIT: ClaimStep.Response.STATUS_WAIT,
+           rules.FINISHED: ClaimStep.Response.STATUS_FINISHED,
+           rules.NO_PLAN: ClaimStep.Response.STATUS_NO_PLAN}
+
+
+class CoordinatorNode(Node):
+    """Serves the coordinator's rules over ROS."""
+
+    def __init__(self) -> None:
+        super().__init__('coordinator')
+        lease = common.declare(self, 'lease_seconds', 3.0,
+                               'seconds a robot lease lasts without heartbeat, claim or report')
+        journal = common.declare(self, 'journal', '',
+                                 'SQLite journal file for resuming after a restart ("": none)')
+        rate = common.declare(self, 'progress_rate', 2.0, 'steady progress publishing rate, Hz')
+        self._max_rate = common.declare(self, 'progress_max_rate', 20.0,
+                                        'highest progress publishing rate on change, Hz')
+        self._max_wait = common.declare(self, 'max_claim_wait', 1.0,
+                                        'longest time a claim is held waiting for a step, s')
+        self._auto_reset = common.declare(self, 'reset_on_new_plan', False,
+                                          'accept a different plan mid-build (drops progress)')
+        self.core = rules.Coordinator(lease, journal=Journal(journal) if journal else None)
+        self._heights: Optional[list[list[int]]] = None
+        self._world_plan = ''
+        self._waiters: list[Future] = []
+        self._refused_plan: Optional[PlanMsg] = None
+        self._last_progress = 0.0
+        self._dirty = True
+        group = ReentrantCallbackGroup()
+        self.create_service(RegisterRobot, common.REGISTER_SERVICE, self._on_register,
+                            callback_group=group)
+        self.create_service(Heartbeat, common.HEARTBEAT_SERVICE, self._on_heartbeat,
+                            callback_group=group)
+        self.create_service(ClaimStep, common.CLAIM_SERVICE, self._on_claim, callback_group=group)
+        self.create_service(ReportStep, common.REPORT_SERVICE, self._on_report,
+                            callback_group=group)
+        self.create_service(ResetBuild, common.RESET_SERVICE, self._on_reset,
+                            callback_group=group)
+        self.create_subscription(PlanMsg, common.PLAN_TOPIC, self._on_plan, common.latched(1),
+                                 callback_group=group)
+        self.create_subscription(WorldState, common.WORLD_STATE_TOPIC, self._on_world,
+                                 common.latched(1), callback_group=group)
+        self._progress_pub = self.create_publisher(PlanProgress, common.PROGRESS_TOPIC,
+                                                   common.reliable(10))
+        self.create_timer(1.0 / rate, self._publish_progress, callback_group=group)
+        self.create_timer(0.1, self._tick, callback_group=group)
+
+    # -- plan and world ---------------------------------------------------------------
+
+    def _on_plan(self, msg: PlanMsg) -> None:
+        try:
+            plan = plan_of(msg)
+        except TermesInputError as exc:
+            self.get_logger().error(f'plan {msg.plan_id} refused: {exc}')
+            return
+        if plan_id(plan) != msg.plan_id:
+            self.get_logger().error(f'plan {msg.plan_id} refused: its content hashes to '
+                                    f'{plan_id(plan)}')
+            return
+        ack = self.core.load_plan(plan, msg.robots, msg.rules, reset=self._auto_reset)
+        if ack.accepted:
+            self._refused_plan = None
+            self.get_logger().info(f'plan {msg.plan_id} ({len(plan.steps)} steps, {msg.rules} '
+                                   f'rules): {ack.reason}')
+        else:
+            self._refused_plan = msg
+            self.get_logger().warn(f'plan {msg.plan_id} refused: {ack.reason}')
+        self._changed()
+
+    def _on_world(self, msg: WorldState) -> None:
+        try:
+            self._heights = matrix_of(msg.heights)
+        except TermesInputError as exc:
+            self.get_logger().warn(f'world state ignored: {exc}')
+            return
+        if msg.plan_id != self._world_plan:
+            self._world_plan = msg.plan_id
+            self._changed()
+
+    def _world_ready(self) -> bool:
+        """Whether the world has the grid of the plan being built (steps wait until it has)."""
+        return bool(self.core.plan_id) and self._world_plan == self.core.plan_id
+
+    def _world_heights(self) -> Optional[list[list[int]]]:
+        return self._heights if self._world_ready() else None
+
+    def _on_reset(self, req: ResetBuild.Request, resp: ResetBuild.Response):
+        pending = self._refused_plan
+        if req.plan_id and (pending is None or pending.plan_id != req.plan_id):
+            resp.accepted, resp.reason = False, f'no refused plan {req.plan_id} to switch to'
+            return resp
+        self.core.reset()
+        if pending is not None:
+            self._on_plan(pending)
+        now = f', now building {self.core.plan_id}' if self.core.plan_id else ''
+        resp.accepted, resp.reason = True, 'reset' + now
+        return resp
+
+    # -- robots -------------------------------------------------------------------------
+
+    def _on_register(self, req: RegisterRobot.Request, resp: RegisterRobot.Response):
+        reg = self.core.register(req.robot_id, req.plan_id)
+        resp.accepted, resp.reason, resp.session = reg.accepted, reg.reason, reg.session
+        resp.plan_id, resp.lease_seconds = reg.plan_id, reg.lease_seconds
+        if reg.accepted:
+            self.get_logger().info(f'robot {req.robot_id} registered')
+        self._changed()
+        return resp
+
+    def _on_heartbeat(self, req: Heartbeat.Request, resp: Heartbeat.Response):
+        ack = self.core.heartbeat(req.robot_id, req.session)
+        resp.accepted, resp.reason = ack.accepted, ack.reason
+        resp.lease_seconds = self.core.lease_seconds
+        return resp
+
+    async def _on_claim(self, req: ClaimStep.Request, resp: ClaimStep.Response):
+        deadline = time.monotonic() + min(max(req.wait_seconds, 0.0), self._max_wait)
+        while ((self.core.must_wait(req.robot_id) or not self._world_ready())
+               and time.monotonic() < deadline):
+            self.core.heartbeat(req.robot_id, req.session)
+            waiter = Future()
+            self._waiters.append(waiter)
+            await waiter
+        if self.core.plan_id and not self._world_ready():
+            ack = self.core.heartbeat(req.robot_id, req.session)
+            resp.accepted, resp.request_id = ack.accepted, req.request_id
+            resp.reason = ack.reason or 'waiting for the world to load the plan'
+            resp.status, resp.plan_id = ClaimStep.Response.STATUS_WAIT, self.core.plan_id
+            return resp
+        claim = self.core.claim(req.robot_id, req.session, req.request_id)
+        resp.accepted, resp.reason, resp.request_id = claim.accepted, claim.reason, req.request_id
+        resp.status, resp.plan_id = _STATUS[claim.status], self.core.plan_id
+        resp.batch = claim.batch
+        if claim.step is not None:
+            resp.step = step_msg(claim.step)
+            self._changed()
+        return resp
+
+    def _on_report(self, req: ReportStep.Request, resp: ReportStep.Response):
+        ack = self.core.report(req.robot_id, req.session, req.request_id, req.step_id,
+                               req.outcome == ReportStep.Request.OUTCOME_DONE, req.plan_id)
+        resp.accepted, resp.reason, resp.request_id = ack.accepted, ack.reason, req.request_id
+        if not ack.accepted:
+            self.get_logger().warn(f'report of step {req.step_id} by {req.robot_id} refused: '
+                                   f'{ack.reason}')
+        elif req.outcome != ReportStep.Request.OUTCOME_DONE:
+            self.get_logger().warn(f'step {req.step_id} failed on {req.robot_id}: {req.detail}')
+        self._changed()
+        return resp
+
+    # -- housekeeping -------------------------------------------------------------------
+
+    def _changed(self) -> None:
+        """State changed: wake held claims, publish progress unless that was just done."""
+        waiters, self._waiters = self._waiters, []
+        for waiter in waiters:
+            waiter.set_result(True)
+        self._dirty = True
+        if time.monotonic() - self._last_progress >= 1.0 / self._max_rate:
+            self._publish_progress()
+
+    def _tick(self) -> None:
+        dropped = self.core.expire_leases(self._world_heights)
+        for rid in dropped:
+            self.get_logger().warn(f'robot {rid} lost its lease')
+        if dropped or self._waiters:
+            self._changed()
+        elif self._dirty:
+            self._publish_progress()
+
+    def _publish_progress(self) -> None:
+        p = self.core.progress()
+        msg = PlanProgress(state=p.state, detail=p.detail, plan_id=p.plan_id, rules=p.rules,
+                           current_batch=p.current_batch, batches_total=p.batches_total,
+                           steps_done=p.steps_done, steps_in_progress=p.steps_in_progress,
+                           steps_total=p.steps_total, percent_done=p.percent_done,
+                           blocks_placed=p.blocks_placed, blocks_removed=p.blocks_removed,
+                           robots_active=p.robots_active, steps_reclaimed=p.steps_reclaimed,
+                           elapsed_seconds=p.elapsed_seconds, eta_seconds=p.eta_seconds)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._progress_pub.publish(msg)
+        self._last_progress = time.monotonic()
+        self._dirty = False
+
+
+def main(args: Optional[list[str]] = None) -> int:
+    """Console entry point ``coordinator``."""
+    return common.run(CoordinatorNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

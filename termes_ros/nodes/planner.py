@@ -1,0 +1,68 @@
+"""The ``planner`` node: plans a structure once and publishes the plan and its batches, latched.
+
+Parameters (read-only): ``structure`` (file path or built-in name), ``tree``, ``search_flips``,
+``seed``, ``pad`` (-1: the planner's default), ``robots`` and ``rules`` (what the batches are cut
+for and what the coordinator is to enforce). Topics: ``/termes/plan`` (termes_msgs/Plan, depth
+1) and ``/termes/batches`` (termes_msgs/StepBatch, one message per batch, depth = batch count),
+both RELIABLE + TRANSIENT_LOCAL so late joiners get everything.
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+from rclpy.node import Node
+from termes_msgs.msg import Plan as PlanMsg, StepBatch
+
+from termes_ros.fleet.coordinator import RULES
+from termes_ros.nodes import common
+from termes_ros.nodes.convert import batch_msg, plan_msg
+from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.plan import plan_id
+from termes_ros.planning.planner import make_plan
+from termes_ros.planning.schedule import paper_batches
+from termes_ros.planning.structure import load_structure
+
+
+class PlannerNode(Node):
+    """Plans in the constructor (TermesInputError on bad parameters), then publishes."""
+
+    def __init__(self) -> None:
+        super().__init__('planner')
+        structure = common.declare(self, 'structure', 'castle',
+                                   'structure file (.txt .csv .json .yaml .npy) or built-in name')
+        tree = common.declare(self, 'tree', 'mst', 'spanning tree: mst, rbr, rmst, bfs, random')
+        flips = common.declare(self, 'search_flips', 0, 'local-search flips on the tree (0: none)')
+        seed = common.declare(self, 'seed', 0, 'seed of every random choice')
+        pad = common.declare(self, 'pad', -1, 'rings of empty cells around the structure '
+                                              '(-1: planner default)')
+        robots = common.declare(self, 'robots', 3, 'robot count the batches are cut for')
+        rules = common.declare(self, 'rules', 'paper', 'synchronization rules: paper or dag')
+        if rules not in RULES:
+            raise TermesInputError(f'rules must be paper or dag, got {rules!r}')
+        if robots < 1:
+            raise TermesInputError(f'robots must be at least 1, got {robots}')
+        plan = make_plan(load_structure(structure), tree=tree, pad=None if pad < 0 else pad,
+                         seed=seed, search_flips=flips)
+        pid = plan_id(plan)
+        batches = paper_batches(plan, robots)
+        stamp = self.get_clock().now().to_msg()
+        self._plan_pub = self.create_publisher(PlanMsg, common.PLAN_TOPIC, common.latched(1))
+        self._batch_pub = self.create_publisher(StepBatch, common.BATCHES_TOPIC,
+                                                common.latched(len(batches)))
+        self._plan_pub.publish(plan_msg(plan, pid, structure, robots, rules, len(batches),
+                                        stamp))
+        for index, ids in enumerate(batches):
+            self._batch_pub.publish(batch_msg(pid, index, len(batches),
+                                              [plan.steps[i] for i in ids], stamp))
+        self.get_logger().info(f'plan {pid}: {len(plan.steps)} steps, {len(batches)} batches '
+                               f'for {robots} robots ({rules} rules), structure {structure}')
+
+
+def main(args: Optional[list[str]] = None) -> int:
+    """Console entry point ``planner``."""
+    return common.run(PlannerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

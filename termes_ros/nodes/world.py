@@ -1,0 +1,180 @@
+"""The ``world`` node: the simulator's ground truth over ROS (:class:`fleet.world.World`).
+
+The grid comes from the first plan on ``/termes/plan`` (its size and entry cells); before that
+every action is refused. Service ``/termes/world/action`` (WorldAction) performs one physical
+action of one robot, checked by the simulator's physics, refused with a reason when illegal.
+Publishes ``/termes/world/state`` (WorldState: heights, robots, counters) and
+``/termes/world/markers`` (visualization_msgs/MarkerArray: blocks and robots, frame ``map``, one
+block = ``block_size`` metres), both latched, on change at most ``publish_rate`` and
+``marker_rate`` Hz.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Optional
+
+from geometry_msgs.msg import Point
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from std_msgs.msg import ColorRGBA
+from termes_msgs.msg import Plan as PlanMsg, RobotPose, WorldState
+from termes_msgs.srv import WorldAction
+from visualization_msgs.msg import Marker, MarkerArray
+
+from termes_ros.fleet.world import World
+from termes_ros.nodes import common
+from termes_ros.nodes.convert import cell_msg, cell_of, height_map, matrix_of
+
+_STRUCTURE = ColorRGBA(r=0.55, g=0.55, b=0.6, a=1.0)
+_RAMP = ColorRGBA(r=0.95, g=0.6, b=0.15, a=1.0)
+_ROBOT = ColorRGBA(r=0.1, g=0.4, b=0.95, a=1.0)
+_CARRYING = ColorRGBA(r=0.1, g=0.8, b=0.3, a=1.0)
+
+
+class WorldNode(Node):
+    """Serves physical actions and publishes the world."""
+
+    def __init__(self) -> None:
+        super().__init__('world')
+        rate = common.declare(self, 'publish_rate', 20.0,
+                              'highest rate of world state and marker messages, Hz')
+        self._size = common.declare(self, 'block_size', 1.0, 'edge of a block in RViz, metres')
+        self._frame = common.declare(self, 'frame_id', 'map', 'frame of the RViz markers')
+        self._marker_period = 1.0 / common.declare(self, 'marker_rate', 5.0,
+                                                   'highest rate of RViz marker messages, Hz')
+        self._last_markers = 0.0
+        self._markers_dirty = False
+        self.world: Optional[World] = None
+        self._plan_id = ''
+        self._target: list[list[int]] = []
+        self._dirty = False
+        group = MutuallyExclusiveCallbackGroup()
+        self.create_subscription(PlanMsg, common.PLAN_TOPIC, self._on_plan, common.latched(1),
+                                 callback_group=group)
+        self.create_service(WorldAction, common.WORLD_ACTION_SERVICE, self._on_action,
+                            callback_group=group)
+        self._state_pub = self.create_publisher(WorldState, common.WORLD_STATE_TOPIC,
+                                                common.latched(1))
+        self._marker_pub = self.create_publisher(MarkerArray, common.MARKERS_TOPIC,
+                                                 common.latched(1))
+        self.create_timer(1.0 / rate, self._publish, callback_group=group)
+
+    def _on_plan(self, msg: PlanMsg) -> None:
+        if msg.plan_id == self._plan_id:
+            return
+        if self.world is not None and (self.world.heights.any() or any(
+                b.cell is not None for b in self.world.robots.values())):
+            self.get_logger().warn(f'plan {msg.plan_id} ignored: the world is in use by plan '
+                                   f'{self._plan_id}')
+            return
+        self._target = matrix_of(msg.target)
+        self.world = World(msg.target.rows, msg.target.cols, [cell_of(c) for c in msg.entries])
+        self._plan_id = msg.plan_id
+        self._dirty = True
+        self.get_logger().info(f'world of {msg.target.rows}x{msg.target.cols} cells for plan '
+                               f'{msg.plan_id}')
+
+    def _on_action(self, req: WorldAction.Request, resp: WorldAction.Response):
+        resp.request_id = req.request_id
+        world = self.world
+        if world is None:
+            resp.accepted, resp.reason = False, 'no plan yet: the world has no grid'
+            return resp
+        cell = cell_of(req.cell)
+        if req.action == WorldAction.Request.ACTION_MOVE:
+            out = world.move(req.robot_id, [cell_of(c) for c in req.path])
+        elif req.action == WorldAction.Request.ACTION_LEAVE:
+            out = world.leave(req.robot_id)
+        elif req.action == WorldAction.Request.ACTION_PICK_UP:
+            out = world.pick_up(req.robot_id, cell, req.reservoir)
+        elif req.action == WorldAction.Request.ACTION_DROP:
+            out = world.drop(req.robot_id, cell, req.reservoir)
+        else:
+            resp.accepted, resp.reason = False, f'unknown action {req.action}'
+            return resp
+        if not out.accepted:
+            self.get_logger().warn(f'refused {req.robot_id}: {out.reason}')
+        resp.accepted, resp.reason = out.accepted, out.reason
+        resp.on_grid = out.cell is not None
+        if out.cell is not None:
+            resp.position = cell_msg(out.cell)
+        resp.height, resp.carrying_block = out.height, out.carrying
+        self._dirty = True
+        return resp
+
+    def _publish(self) -> None:
+        if self.world is None:
+            return
+        if self._markers_dirty and time.monotonic() - self._last_markers >= self._marker_period:
+            self._markers_dirty = False
+            self._last_markers = time.monotonic()
+            self._marker_pub.publish(self._markers(self.get_clock().now().to_msg()))
+        if not self._dirty:
+            return
+        self._dirty = False
+        self._markers_dirty = True
+        stamp = self.get_clock().now().to_msg()
+        w = self.world
+        msg = WorldState(plan_id=self._plan_id, heights=height_map(w.heights.tolist(), stamp),
+                         robots=[self._pose(rid, b) for rid, b in sorted(w.robots.items())],
+                         actions_accepted=w.accepted, actions_refused=w.refused,
+                         last_refusal=w.last_refusal, blocks_dropped=w.dropped,
+                         blocks_picked_up=w.picked_up)
+        msg.header.stamp = stamp
+        self._state_pub.publish(msg)
+
+    @staticmethod
+    def _pose(robot_id: str, body) -> RobotPose:
+        pose = RobotPose(robot_id=robot_id, on_grid=body.cell is not None,
+                         carrying_block=body.carrying)
+        if body.cell is not None:
+            pose.cell = cell_msg(body.cell)
+        return pose
+
+    def _point(self, r: int, c: int, level: float) -> Point:
+        """Centre of a block at (r, c), ``level`` blocks up; x to the east, y to the north."""
+        s = self._size
+        return Point(x=c * s, y=-r * s, z=(level + 0.5) * s)
+
+    def _markers(self, stamp) -> MarkerArray:
+        """One CUBE_LIST for all blocks (ramp blocks above the target in orange), one marker
+        per robot (a cube on its cell, green when carrying; at the reservoir off the grid)."""
+        w = self.world
+        blocks = Marker(ns='blocks', id=0, type=Marker.CUBE_LIST, action=Marker.ADD)
+        blocks.header.frame_id, blocks.header.stamp = self._frame, stamp
+        blocks.scale.x = blocks.scale.y = blocks.scale.z = self._size * 0.95
+        blocks.pose.orientation.w = 1.0
+        for (r, c), h in ((rc, int(v)) for rc, v in _cells(w.heights)):
+            for level in range(h):
+                blocks.points.append(self._point(r, c, level))
+                blocks.colors.append(_STRUCTURE if level < self._target[r][c] else _RAMP)
+        out = MarkerArray(markers=[blocks])
+        for i, (rid, body) in enumerate(sorted(w.robots.items())):
+            m = Marker(ns='robots', id=i, type=Marker.CUBE, action=Marker.ADD, text=rid)
+            m.header.frame_id, m.header.stamp = self._frame, stamp
+            m.scale.x = m.scale.y = m.scale.z = self._size * 0.6
+            m.color = _CARRYING if body.carrying else _ROBOT
+            m.pose.orientation.w = 1.0
+            if body.cell is None:
+                m.pose.position = self._point(-2, -2 - i, -1)
+            else:
+                r, c = body.cell
+                m.pose.position = self._point(r, c, int(w.heights[r, c]))
+            out.markers.append(m)
+        return out
+
+
+def _cells(heights):
+    """((row, col), height) of every non-empty cell."""
+    rows, cols = heights.shape
+    return (((r, c), heights[r, c]) for r in range(rows) for c in range(cols) if heights[r, c])
+
+
+def main(args: Optional[list[str]] = None) -> int:
+    """Console entry point ``world``."""
+    return common.run(WorldNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
