@@ -80,6 +80,9 @@ BAD_TEXT = {
     'bool.yaml': ('- [1, yes]\n', 'is True, not an integer'),
     'date.yaml': ('- [1, 2024-01-01]\n', 'not an integer'),
     'broken.yaml': ('- [1, 2\n', 'not YAML'),
+    'laughs.yaml': (''.join(f'{k}: &{k} [{", ".join([f"*{j}"] * 9)}]\n'
+                            for j, k in zip('abcdefgh', 'bcdefghi')).replace('*a', '1')
+                    + 'heights: [[*i]]\n', 'entry [0, 0] is [[...], [...], [...], [...], ...]'),
     'notutf8.txt': (b'1 2\n\xff\xfe\n', 'not UTF-8 text'),
     'nul.csv': (b'1,2\n3,\x00\n', 'structure'),
     'nul.txt': (b'1 \x00\n', 'not an integer'),

@@ -22,6 +22,7 @@ import csv
 import io
 import json
 import math
+import reprlib
 import warnings
 from numbers import Integral, Real
 from pathlib import Path
@@ -96,9 +97,14 @@ def _height(value: Any, r: int, c: int) -> int:
     return int(value)
 
 
+_SHORT_REPR = reprlib.Repr()
+_SHORT_REPR.maxlevel, _SHORT_REPR.maxlist, _SHORT_REPR.maxdict = 1, 4, 2
+_SHORT_REPR.maxstring = _SHORT_REPR.maxother = 20
+
+
 def _show(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 20 else text[:17] + '...'
+    """A short repr, cheap even for a huge nested value (YAML aliases can build those)."""
+    return _SHORT_REPR.repr(value)
 
 
 # --- reading ---------------------------------------------------------------------------------
