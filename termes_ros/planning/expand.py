@@ -34,13 +34,27 @@ def expand_steps(ws: Workspace, tree: RootedTree, markers: list[list[int]]) -> l
                     raise ValueError(f'node {v} falls in add wave {w}')
                 keys.extend((w, -level, depth[v], v) for level in range(b + 1, a + 1))
     keys.sort()
-    paths: dict[int, tuple[tuple[int, int], ...]] = {}
+    cells = [ws.cell_of(i) for i in range(ws.n)]
+    paths: dict[int, tuple[tuple[int, int], ...]] = {-1: ()}
     steps = []
     for k, (w, _, _, v) in enumerate(keys):
         p = tree.parent[v]
         path = paths.get(p)
         if path is None:
-            path = () if p < 0 else tuple(ws.cell_of(i) for i in tree.path_from_root(p))
-            paths[p] = path
-        steps.append(Step(k, w, ADD if w & 1 else REMOVE, ws.cell_of(v), path))
+            path = _path(tree.parent, p, cells, paths)
+        steps.append(Step(k, w, ADD if w & 1 else REMOVE, cells[v], path))
     return steps
+
+
+def _path(parent: list[int], v: int, cells: list[tuple[int, int]],
+          memo: dict[int, tuple[tuple[int, int], ...]]) -> tuple[tuple[int, int], ...]:
+    """Cells from the root to ``v``, sharing the memoised paths of ``v``'s ancestors."""
+    chain = []
+    while v not in memo:
+        chain.append(v)
+        v = parent[v]
+    path = memo[v]
+    for u in reversed(chain):
+        path = path + (cells[u],)
+        memo[u] = path
+    return path

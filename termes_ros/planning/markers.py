@@ -124,7 +124,10 @@ EXTRA_DELAYS = 2
 
 def _cheapest_delay(bounds: tuple[list, list, list, list, list], kid: NodePlan, d0: int,
                     target: int, cap: int) -> int:
-    """Among the delays ``d0, d0 + 2, ...`` the one giving the parent its cheapest markers."""
+    """Among the delays ``d0, d0 + 2, ...`` the one giving the parent its cheapest markers.
+
+    Only for the second and later children: delaying the first one alone never helps.
+    """
     best_d, best = d0, INF
     for d in range(d0, d0 + 2 * EXTRA_DELAYS + 1, 2):
         trial = tuple(list(x) for x in bounds)
@@ -243,7 +246,7 @@ def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodeP
             d += 2
             if d > len(bounds[0]) + 1:
                 raise TermesInputError('padding too small: no ramp reaches the entry cell')
-        if EXTRA_DELAYS:
+        if delays and EXTRA_DELAYS:
             d = _cheapest_delay(bounds, kid, d, target, cap)
         _merge(bounds, kid, d)
         delays.append((child, d))
