@@ -13,7 +13,7 @@ Limits (bad input past them is refused with a one-line :class:`TermesInputError`
 :data:`MAX_SIDE` rows and columns, heights at most :data:`MAX_HEIGHT`, files at most
 :data:`MAX_FILE_BYTES` bytes. They keep a planning request bounded, not the algorithms.
 
-The built-in library is ``config/structures/<name>.txt`` in the repository.
+The built-in library is ``config/structures/<name>.txt`` (see :data:`STRUCTURES_DIR`).
 """
 
 from __future__ import annotations
@@ -40,8 +40,13 @@ MAX_HEIGHT = 64
 MAX_FILE_BYTES = 1 << 20
 """Largest structure file read (1 MiB; a full 64x64 text matrix takes about 12 KiB)."""
 
-STRUCTURES_DIR = Path(__file__).resolve().parents[2] / 'config' / 'structures'
-"""Where the built-in structures live, one ``<name>.txt`` file each."""
+_HERE = Path(__file__).resolve()
+_LIBRARY_DIRS = [_HERE.parents[2] / 'config' / 'structures']  # the source tree
+if len(_HERE.parents) > 5:  # installed: <prefix>/lib/pythonX.Y/site-packages/termes_ros/planning
+    _LIBRARY_DIRS.append(_HERE.parents[5] / 'share' / 'termes_ros' / 'config' / 'structures')
+STRUCTURES_DIR = next((d for d in _LIBRARY_DIRS if d.is_dir()), _LIBRARY_DIRS[0])
+"""Where the built-in structures live, one ``<name>.txt`` file each: the source tree's
+``config/structures``, else the installed ``<prefix>/share/termes_ros/config/structures``."""
 
 
 def validate_structure(obj: Any) -> np.ndarray:
