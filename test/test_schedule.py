@@ -281,6 +281,17 @@ def test_dag_schedules_pass_the_referee(name, robots):
         assert sched.makespan == sum(duration(s) for s in plan.steps)
 
 
+@pytest.mark.parametrize('robots', [2, 8])
+def test_ghost_dag_schedules_pass_the_referee_without_collisions_only(robots):
+    plan = make_plan(load_structure('stepped_pyramid'), tree='rbr')
+    ghosts = make_schedule(plan, robots, 'dag', collisions=False)
+    assert not ghosts.collisions
+    assert replay(plan, ghosts.timed, robots, collisions=False).ok
+    solid = make_schedule(plan, robots, 'dag')
+    assert ghosts.makespan <= solid.makespan
+    assert not replay(plan, ghosts.timed, robots, collisions=True).ok
+
+
 def test_a_tampered_dag_schedule_is_rejected():
     plan = make_plan(load_structure('stepped_pyramid'), tree='rbr')
     sched = make_schedule(plan, 3, 'dag')
@@ -316,8 +327,10 @@ def test_schedule_round_trips_through_the_plan_file(rules):
     assert data['stats']['steps'] == len(plan.steps)
     assert ('batches' in data) == (rules == 'paper')
     assert all({'robot', 'start', 'end'} <= set(s) for s in data['steps'])
+    assert data['collisions'] == (rules == 'dag')
     back = schedule_from_plan(plan_from_dict(data))
     assert back.timed == sched.timed and back.makespan == sched.makespan
+    assert back.collisions == sched.collisions
     assert back.batches == sched.batches
 
 
@@ -331,3 +344,10 @@ def test_make_schedule_rejects_bad_arguments():
         make_schedule(RAMP, 0)
     with pytest.raises(TermesInputError):
         make_schedule(RAMP, 2, 'fast')
+    with pytest.raises(TermesInputError, match='ignore collisions'):
+        make_schedule(RAMP, 2, 'paper', collisions=True)
+    with pytest.raises(TermesInputError, match='step ids'):
+        make_schedule(dataclasses.replace(RAMP, steps=RAMP.steps[1:2] + RAMP.steps[:1]), 2)
+    early = dataclasses.replace(RAMP.steps[2], id=1)   # a second block before the ramp
+    with pytest.raises(TermesInputError, match='not physically valid'):
+        make_schedule(dataclasses.replace(RAMP, steps=[RAMP.steps[0], early]), 2)

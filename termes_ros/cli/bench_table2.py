@@ -1,8 +1,9 @@
 """``termes bench table2``: the seed's Table 2, four building models on 1..8 robots.
 
 Plans each model (planner flags as ``termes plan``; the default tree here is ``rbr``), schedules
-it for every robot count under the paper rules and the DAG rules, referees every schedule with
-the event-level simulator (paper: collisions ignored, as in the seed; DAG: collisions checked)
+it for every robot count under the paper rules, the DAG rules (collision-free) and the DAG rules
+with ghost robots, referees every schedule with the event-level simulator (collisions checked
+for the DAG column, ignored for the paper and ghost columns, as in the seed)
 and prints batches, makespan and speed-up beside the published 1/2/3-robot time steps, with the
 lower bound of :func:`~termes_ros.planning.dag.lower_bound` and how close the DAG schedule
 comes to it. Exit code 1 if a DAG schedule fails the referee (a paper schedule that fails is
@@ -43,18 +44,23 @@ def register(benches: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+VARIANTS = ((PAPER, None), (DAG, True), (DAG, False))
+"""(rules, collisions) of the three columns: paper rules, DAG rules, DAG rules with ghosts."""
+
+
 def _verdict(plan, schedule) -> str:
     result = replay(plan, schedule.timed, schedule.robots, collisions=schedule.collisions)
-    return 'ok' if result.ok else f'FAIL t={result.time}'
+    return 'ok' if result.ok else f'FAIL@{result.time}'
 
 
 def run(args: argparse.Namespace) -> int:
     """Plan, schedule, referee and print; 1 if any DAG schedule fails the referee."""
     robots = sorted(set(args.robots) | {1})
-    print(f'planner: {planner_options(args)}; time unit = one move, pickup or drop')
+    print(f'planner: {planner_options(args)}; time unit = one move, pickup or drop; '
+          f'paper and ghost schedules ignore collisions, dag schedules avoid them')
     print(f'{"model":<13} {"K":>2} {"steps":>5} | {"batches":>7} {"paper":>6} {"x":>5} '
           f'{"valid":>6} | {"dag":>6} {"x":>5} {"bound":>6} {"/bnd":>5} {"valid":>6} | '
-          f'{"published":>9} {"x":>5}')
+          f'{"ghosts":>6} {"x":>5} {"valid":>6} | {"published":>9} {"x":>5}')
     speedups: dict[tuple[str, int], list[float]] = {}
     failed = 0
     for name in args.models:
@@ -62,27 +68,29 @@ def run(args: argparse.Namespace) -> int:
         base: dict[str, int] = {}
         for k in robots:
             row = [f'{name:<13} {k:>2} {len(plan.steps):>5}']
-            for rules in (PAPER, DAG):
-                sched = make_schedule(plan, k, rules)
-                base.setdefault(rules, sched.makespan)
-                gain = base[rules] / sched.makespan if sched.makespan else 1.0
-                speedups.setdefault((rules, k), []).append(gain)
+            for rules, collisions in VARIANTS:
+                sched = make_schedule(plan, k, rules, collisions=collisions)
+                label = 'ghosts' if collisions is False else rules
+                base.setdefault(label, sched.makespan)
+                gain = base[label] / sched.makespan if sched.makespan else 1.0
+                speedups.setdefault((label, k), []).append(gain)
                 verdict = _verdict(plan, sched)
+                cell = f'{sched.makespan:>6} {gain:>5.2f}'
                 if rules == PAPER:
-                    row.append(f'{len(sched.batches):>7} {sched.makespan:>6} {gain:>5.2f} '
-                               f'{verdict:>6}')
+                    cell = f'{len(sched.batches):>7} {cell}'
                 else:
                     failed += verdict != 'ok'
+                if collisions:
                     bound = lower_bound(plan, k)['bound']
-                    row.append(f'{sched.makespan:>6} {gain:>5.2f} {bound:>6} '
-                               f'{sched.makespan / bound:>5.2f} {verdict:>6}')
+                    cell += f' {bound:>6} {sched.makespan / bound:>5.2f}'
+                row.append(f'{cell} {verdict:>6}')
             pub = PUBLISHED.get(name, ())
             row.append(f'{pub[k - 1]:>9} {pub[0] / pub[k - 1]:>5.2f}' if k <= len(pub)
                        else f'{"":>9} {"":>5}')
             print(' | '.join(row), flush=True)
-    for (rules, k), gains in sorted(speedups.items()):
+    for (label, k), gains in sorted(speedups.items()):
         if k > 1:
-            print(f'{rules:>5} rules, {k} robots: speed-up {min(gains):.2f} .. {max(gains):.2f}')
+            print(f'{label:>6}, {k} robots: speed-up {min(gains):.2f} .. {max(gains):.2f}')
     published3 = [p[0] / p[2] for p in PUBLISHED.values()]
     print(f'published, 3 robots: speed-up {min(published3):.2f} .. {max(published3):.2f}')
     return 1 if failed else 0

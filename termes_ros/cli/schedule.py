@@ -27,6 +27,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument('--rules', choices=RULES, default=PAPER,
                         help="paper: the seed's batches and barrier (collisions ignored); "
                         'dag: dependency DAG, collision-free list schedule (default: %(default)s)')
+    parser.add_argument('--ghosts', action='store_true',
+                        help='dag rules only: let robots pass through each other, as the seed '
+                        'does (the default schedule is collision-free)')
     parser.add_argument('-o', '--output', metavar='FILE',
                         help='write the scheduled plan here (default: do not write)')
     parser.set_defaults(func=run)
@@ -35,7 +38,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Schedule, write, replay; 0 if the referee accepts the schedule, 1 if not."""
     plan = read_plan(args.plan)
-    schedule = make_schedule(plan, args.robots, args.rules)
+    schedule = make_schedule(plan, args.robots, args.rules,
+                             collisions=False if args.ghosts else None)
     if args.output:
         write_plan(schedule_to_plan(plan, schedule), args.output)
     result = replay(plan, schedule.timed, schedule.robots, collisions=schedule.collisions)

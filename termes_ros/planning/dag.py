@@ -7,29 +7,33 @@ conflicts with (per cell only the last writer and the readers since it, so the l
 while their transitive closure is every conflicting pair). A step may *start* only once all its
 predecessors have started; the wave barrier of the paper rules is gone.
 
-Timing. Starting a conflicting step early is allowed when the heights make it legal: the
+Timing. Conflicting steps may still overlap in time when the heights make it legal: the
 scheduler keeps the timeline of everything it has placed (every block operation at its time unit,
-every robot's cell at every time, every edge crossing) and starts step ``i`` at time ``t`` only if
+every robot's cell at every time, every edge crossing) and places step ``i`` at time ``t`` only if
 
 - its rigid trajectory (:mod:`termes_ros.planning.timing`, no waiting inside a step) has no
-  vertex or swap conflict with the robots already placed, and it is never on a cell at the time
-  unit another robot changes that cell;
+  vertex or swap conflict with the robots already placed, it is never on a cell in the time unit
+  another robot changes that cell, and nobody stands on its target when it changes it;
 - each of its moves and its block operation is legal by the heights the timeline gives for that
-  time unit (checked with the simulator's own :func:`move_error` / :func:`action_error`);
-- its block operation breaks none of the actions already placed after it on that cell, and
-  lands on a cell no robot occupies then.
+  time unit (the simulator's own :func:`move_error` / :func:`action_error` decide);
+- its block operation breaks none of the actions already placed after it that involve its
+  target.
 
-Why it cannot get stuck: the earliest unstarted step (in plan order) has all its predecessors
-started, no started step conflicts with it from later in the plan, so once the running steps are
-done the cells it uses hold exactly their sequential heights and it can start.
+These checks do not depend on the order in which steps are placed, so a step may be slotted in
+before steps placed earlier (backfilling). With ``collisions=False`` the first group is skipped:
+robots are ghosts to each other, as in the seed.
 
-List scheduling: event-driven over unit time; at each time the ready steps are tried on the free
-robots in decreasing *bottom level* (the longest chain of durations from the step to the end of
-the conflict DAG: critical-path priority), ties in plan order.
+List scheduling. Steps are placed one by one, always the ready step (all predecessors placed) of
+highest *bottom level* (the longest chain of durations from it to the end of the conflict DAG:
+critical-path priority, ties in plan order), each at the earliest time, from the latest start of
+its predecessors on, at which a robot is free and the checks pass. Such a time always exists:
+once everything placed is done, the cells the step uses hold exactly their sequential heights
+(every step that writes them earlier in the plan is placed, none later is), so it is legal then.
 """
 
 from __future__ import annotations
 
+import bisect
 import heapq
 
 from termes_ros.planning.plan import Cell, Plan
@@ -105,8 +109,9 @@ class _HeightsAt:
 class _Timeline:
     """Everything scheduled so far: block operations per cell, robot positions, edge crossings."""
 
-    def __init__(self, plan: Plan) -> None:
+    def __init__(self, plan: Plan, collisions: bool) -> None:
         self.plan = plan
+        self.collisions = collisions
         self.shape = plan.shape
         self.entries = set(plan.entries)
         self.writes: dict[Cell, list[tuple[int, int]]] = {}
@@ -132,21 +137,13 @@ class _Timeline:
     def fits(self, i: int, start: int, where: list, acts: list[Action]) -> bool:
         """Whether step ``i`` can start at ``start``: collisions, its own physics, and no
         already scheduled action broken by its block operation."""
-        cells, moves, written = self.cells, self.moves, self.write_slots
-        for k, cell in where:
-            t = start + k
-            if (cell, t) in cells or (cell, t) in written or (cell, t - 1) in written:
-                return False
-        block = None
-        for act in acts:
-            if act.kind == MOVE and (act.dst, act.src, start + act.offset) in moves:
-                return False
-            if act.kind == BLOCK:
-                block = act
+        block = next(a for a in acts if a.kind == BLOCK)
         step = self.plan.steps[i]
         slot = start + block.offset
         target = block.dst
-        if (target, slot) in written or (target, slot) in cells or (target, slot + 1) in cells:
+        if (target, slot) in self.write_slots:
+            return False
+        if self.collisions and not self._collision_free(start, where, acts, target, slot):
             return False
         self._write(target, slot, step.delta)
         ok = (all(self.legal(i, a, start + a.offset) for a in acts)
@@ -154,6 +151,20 @@ class _Timeline:
                       if s > slot))
         self.writes[target].remove((slot, step.delta))
         return ok
+
+    def _collision_free(self, start: int, where: list, acts: list[Action], target: Cell,
+                        slot: int) -> bool:
+        """No vertex or swap conflict, no robot on a cell while it changes, nobody on the
+        target while the block operation at ``slot`` changes it."""
+        cells, moves, written = self.cells, self.moves, self.write_slots
+        for k, cell in where:
+            t = start + k
+            if (cell, t) in cells or (cell, t) in written or (cell, t - 1) in written:
+                return False
+        for act in acts:
+            if act.kind == MOVE and (act.dst, act.src, start + act.offset) in moves:
+                return False
+        return (target, slot) not in cells and (target, slot + 1) not in cells
 
     def _write(self, cell: Cell, slot: int, delta: int) -> None:
         self.writes.setdefault(cell, []).append((slot, delta))
@@ -175,13 +186,25 @@ class _Timeline:
                     self.touches.setdefault(cell, []).append((slot, i, act))
 
 
-def list_schedule(plan: Plan, robots: int,
-                  preds: list[list[int]] | None = None) -> list[Timed]:
+def _free_robot(busy: list[list[tuple[int, int]]], start: int, end: int) -> int | None:
+    """A robot with nothing to do during ``[start, end)``, or None. O(robots log steps)."""
+    for robot, spans in enumerate(busy):
+        k = bisect.bisect_left(spans, (start, start))
+        if (k == len(spans) or spans[k][0] >= end) and (k == 0 or spans[k - 1][1] <= start):
+            return robot
+    return None
+
+
+def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
+                  collisions: bool = True) -> list[Timed]:
     """Schedule the plan on ``robots`` robots under the DAG rules (module docstring).
 
-    Returns one :class:`Timed` per step, indexed by step id. Each try costs O(L W) for a path of
-    L cells and W block operations per cell; a step is tried at every time unit it is ready and
-    a robot is free.
+    Returns one :class:`Timed` per step, indexed by step id. Steps are placed one at a time in
+    list order (the ready step of highest bottom level first), each at the earliest time from
+    its predecessors' latest start on at which a robot is free and the timeline accepts it.
+    Each try costs O(L W) for a path of L cells and W block operations per cell. With
+    ``collisions=False`` robots are ghosts to each other (the seed's model): only the heights
+    are checked.
     """
     steps = plan.steps
     n = len(steps)
@@ -193,36 +216,31 @@ def list_schedule(plan: Plan, robots: int,
     for i, ps in enumerate(preds):
         for p in ps:
             succs[p].append(i)
-    acts = [actions(s) for s in steps]
-    where = [[(k, c) for k, c in enumerate(positions(s)) if c is not GROUND] for s in steps]
     ready = [(-level[i], i) for i in range(n) if not waiting[i]]
     heapq.heapify(ready)
-    free = list(range(robots))
-    running: list[tuple[int, int, int]] = []
-    timeline = _Timeline(plan)
+    timeline = _Timeline(plan, collisions)
+    busy: list[list[tuple[int, int]]] = [[] for _ in range(robots)]
     out: list[Timed | None] = [None] * n
-    t = 0
-    while ready or running:
-        while running and running[0][0] <= t:
-            heapq.heappush(free, heapq.heappop(running)[1])
-        blocked = []
-        while free and ready:
-            item = heapq.heappop(ready)
-            i = item[1]
-            if not timeline.fits(i, t, where[i], acts[i]):
-                blocked.append(item)
-                continue
-            robot = heapq.heappop(free)
-            timeline.book(i, t, where[i], acts[i])
-            out[i] = Timed(i, robot, t)
-            heapq.heappush(running, (t + duration(steps[i]), robot, i))
-            for s in succs[i]:
-                waiting[s] -= 1
-                if not waiting[s]:
-                    heapq.heappush(ready, (-level[s], s))
-        for item in blocked:
-            heapq.heappush(ready, item)
-        if not running and ready:
-            raise RuntimeError(f'list schedule stuck at time {t} with {len(ready)} ready steps')
-        t = t + 1 if free and ready else (running[0][0] if running else t)
+    horizon = 0
+    while ready:
+        i = heapq.heappop(ready)[1]
+        acts = actions(steps[i])
+        where = [(k, c) for k, c in enumerate(positions(steps[i])) if c is not GROUND]
+        length = duration(steps[i])
+        t = max((out[p].start for p in preds[i]), default=0)
+        while True:
+            robot = _free_robot(busy, t, t + length)
+            if robot is not None and timeline.fits(i, t, where, acts):
+                break
+            if t > horizon:
+                raise RuntimeError(f'step {i} fits nowhere up to time {t}')
+            t += 1
+        timeline.book(i, t, where, acts)
+        bisect.insort(busy[robot], (t, t + length))
+        out[i] = Timed(i, robot, t)
+        horizon = max(horizon, t + length)
+        for s in succs[i]:
+            waiting[s] -= 1
+            if not waiting[s]:
+                heapq.heappush(ready, (-level[s], s))
     return out  # type: ignore[return-value]

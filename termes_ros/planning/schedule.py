@@ -16,11 +16,13 @@ of this one is back at the reservoir (the barrier). Steps last ``2 len(path) + 2
 (:mod:`termes_ros.planning.timing`). The seed ignores collisions, so paper schedules are refereed
 with ``collisions=False``: only the heights each move and block operation meets at its time.
 
-DAG rules (ours): see :mod:`termes_ros.planning.dag`: real dependencies, no wave barrier,
-collision-free list scheduling; refereed with collisions on.
+DAG rules (ours): see :mod:`termes_ros.planning.dag`: the conflicts physics needs, no wave
+barrier, a physics-aware list schedule, collision-free by default (refereed with collisions on)
+or with ghost robots on request (``collisions=False``, refereed like the paper rules).
 
-Output: the plan (``termes-plan/1``) plus ``robots``, ``rules``, ``batches`` (paper rules only:
-step ids per batch, in order) and, on every step, ``robot``, ``start`` and ``end``; ``stats``
+Output: the plan (``termes-plan/1``) plus ``robots``, ``rules``, ``collisions`` (whether the
+schedule avoids them), ``batches`` (paper rules only: step ids per batch, in order; the DAG rules
+have no batches) and, on every step, ``robot``, ``start`` and ``end`` (time units); ``stats``
 gains ``makespan``.
 """
 
@@ -31,6 +33,7 @@ from dataclasses import dataclass, replace
 from termes_ros.planning.dag import dag_predecessors, list_schedule
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan
+from termes_ros.planning.simulate import simulate
 from termes_ros.planning.timing import Timed, duration
 from termes_ros.planning.trees import RootedTree
 
@@ -125,37 +128,49 @@ def paper_timing(plan: Plan, batches: list[list[int]]) -> list[Timed]:
 
 @dataclass
 class Schedule:
-    """A plan placed on ``robots`` robots: one :class:`Timed` per step id, and the batches."""
+    """A plan placed on ``robots`` robots: one :class:`Timed` per step id, and the batches.
+
+    ``collisions`` says whether the schedule avoids robot collisions, so whether the referee
+    (:func:`~termes_ros.planning.timing.replay`) checks them.
+    """
 
     rules: str
     robots: int
     timed: list[Timed]
     batches: list[list[int]] | None
     makespan: int
-
-    @property
-    def collisions(self) -> bool:
-        """Whether the rules avoid collisions (so whether the referee checks them)."""
-        return self.rules == DAG
+    collisions: bool
 
 
 def _makespan(plan: Plan, timed: list[Timed]) -> int:
     return max((t.start + duration(plan.steps[t.step]) for t in timed), default=0)
 
 
-def make_schedule(plan: Plan, robots: int, rules: str = PAPER) -> Schedule:
-    """Schedule ``plan`` on ``robots`` robots under ``rules`` (``paper`` or ``dag``)."""
+def make_schedule(plan: Plan, robots: int, rules: str = PAPER,
+                  collisions: bool | None = None) -> Schedule:
+    """Schedule ``plan`` on ``robots`` robots under ``rules`` (``paper`` or ``dag``).
+
+    ``collisions`` (DAG rules only, default True) makes the schedule collision-free; the paper
+    rules ignore collisions by definition. The plan must pass the simulator (TermesInputError).
+    """
     if isinstance(robots, bool) or not isinstance(robots, int) or robots < 1:
         raise TermesInputError(f'robots must be a positive integer, got {robots!r}')
+    if rules not in RULES:
+        raise TermesInputError(f'rules must be one of {", ".join(RULES)}, got {rules!r}')
+    if rules == PAPER and collisions:
+        raise TermesInputError('the paper rules ignore collisions; use the dag rules')
+    if any(s.id != i for i, s in enumerate(plan.steps)):
+        raise TermesInputError('step ids must be 0, 1, 2, ... in plan order')
+    result = simulate(plan)
+    if not result.ok:
+        raise TermesInputError(f'the plan is not physically valid: {result.error}')
     if rules == PAPER:
         batches = paper_batches(plan, robots)
         timed = paper_timing(plan, batches)
-    elif rules == DAG:
-        batches = None
-        timed = list_schedule(plan, robots)
-    else:
-        raise TermesInputError(f'rules must be one of {", ".join(RULES)}, got {rules!r}')
-    return Schedule(rules, robots, timed, batches, _makespan(plan, timed))
+        return Schedule(rules, robots, timed, batches, _makespan(plan, timed), False)
+    collisions = True if collisions is None else collisions
+    timed = list_schedule(plan, robots, collisions=collisions)
+    return Schedule(rules, robots, timed, None, _makespan(plan, timed), collisions)
 
 
 def schedule_to_plan(plan: Plan, schedule: Schedule) -> Plan:
@@ -164,7 +179,8 @@ def schedule_to_plan(plan: Plan, schedule: Schedule) -> Plan:
     for step, t in zip(plan.steps, schedule.timed):
         extra = dict(step.extra, robot=t.robot, start=t.start, end=t.start + duration(step))
         steps.append(replace(step, extra=extra))
-    extra = dict(plan.extra, robots=schedule.robots, rules=schedule.rules)
+    extra = dict(plan.extra, robots=schedule.robots, rules=schedule.rules,
+                 collisions=schedule.collisions)
     extra.pop('batches', None)
     if schedule.batches is not None:
         extra['batches'] = schedule.batches
@@ -188,4 +204,7 @@ def schedule_from_plan(plan: Plan) -> Schedule:
             raise TermesInputError(f'step {step.id} has no integer "robot" and "start"')
         timed.append(Timed(step.id, vals[0], vals[1]))
     batches = plan.extra.get('batches')
-    return Schedule(rules, robots, timed, batches, _makespan(plan, timed))
+    collisions = plan.extra.get('collisions', rules == DAG)
+    if not isinstance(collisions, bool):
+        raise TermesInputError('the schedule\'s "collisions" must be true or false')
+    return Schedule(rules, robots, timed, batches, _makespan(plan, timed), collisions)
