@@ -24,8 +24,9 @@ before steps placed earlier (backfilling). With ``collisions=False`` the first g
 robots are ghosts to each other, as in the seed.
 
 List scheduling. Steps are placed one by one, always the ready step (all predecessors placed) of
-highest *bottom level* (the longest chain of durations from it to the end of the conflict DAG:
-critical-path priority, ties in plan order), each at the earliest time, from the latest start of
+highest priority: its *bottom level* (the longest chain of durations from it to the end of the
+conflict DAG: critical-path priority), or its plan order; :func:`dag_schedule` keeps the better
+of the two. Each step goes at the earliest time, from the latest start of
 its predecessors on, at which a robot is free and the checks pass. Such a time always exists:
 once everything placed is done, the cells the step uses hold exactly their sequential heights
 (every step that writes them earlier in the plan is placed, none later is), so it is legal then.
@@ -39,7 +40,7 @@ import heapq
 from termes_ros.planning.plan import Cell, Plan
 from termes_ros.planning.simulate import GROUND, action_error, move_error
 from termes_ros.planning.timing import (
-    BLOCK, MOVE, RESERVOIR, Action, Timed, actions, duration, positions)
+    BLOCK, MOVE, RESERVOIR, Action, Timed, actions, duration, makespan, positions)
 
 
 def dag_predecessors(plan: Plan) -> list[list[int]]:
@@ -196,11 +197,12 @@ def _free_robot(busy: list[list[tuple[int, int]]], start: int, end: int) -> int 
 
 
 def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
-                  collisions: bool = True) -> list[Timed]:
+                  collisions: bool = True, priority: list[int] | None = None) -> list[Timed]:
     """Schedule the plan on ``robots`` robots under the DAG rules (module docstring).
 
     Returns one :class:`Timed` per step, indexed by step id. Steps are placed one at a time in
-    list order (the ready step of highest bottom level first), each at the earliest time from
+    list order (the ready step of highest ``priority`` first, default its bottom level; ties in
+    plan order), each at the earliest time from
     its predecessors' latest start on at which a robot is free and the timeline accepts it.
     Each try costs O(L W) for a path of L cells and W block operations per cell. With
     ``collisions=False`` robots are ghosts to each other (the seed's model): only the heights
@@ -210,7 +212,7 @@ def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
     n = len(steps)
     if preds is None:
         preds = dag_predecessors(plan)
-    level = bottom_levels(plan, preds)
+    level = bottom_levels(plan, preds) if priority is None else priority
     succs: list[list[int]] = [[] for _ in range(n)]
     waiting = [len(p) for p in preds]
     for i, ps in enumerate(preds):
@@ -244,3 +246,16 @@ def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
             if not waiting[s]:
                 heapq.heappush(ready, (-level[s], s))
     return out  # type: ignore[return-value]
+
+
+def dag_schedule(plan: Plan, robots: int, collisions: bool = True) -> list[Timed]:
+    """The shorter of two list schedules: critical-path priority, and plan order.
+
+    Neither priority wins everywhere (list scheduling has anomalies); trying both costs twice
+    the time and gains a few percent on the building models.
+    """
+    preds = dag_predecessors(plan)
+    plan_order = [-i for i in range(len(plan.steps))]
+    options = [list_schedule(plan, robots, preds, collisions, priority)
+               for priority in (None, plan_order)]
+    return min(options, key=lambda timed: makespan(plan, timed))

@@ -30,11 +30,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from termes_ros.planning.dag import dag_predecessors, list_schedule
+from termes_ros.planning.dag import dag_predecessors, dag_schedule
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan
 from termes_ros.planning.simulate import simulate
-from termes_ros.planning.timing import Timed, duration
+from termes_ros.planning.timing import Timed, duration, makespan
 from termes_ros.planning.trees import RootedTree
 
 __all__ = ['PAPER', 'DAG', 'RULES', 'PlanIndex', 'plan_index', 'paper_batch_end',
@@ -142,10 +142,6 @@ class Schedule:
     collisions: bool
 
 
-def _makespan(plan: Plan, timed: list[Timed]) -> int:
-    return max((t.start + duration(plan.steps[t.step]) for t in timed), default=0)
-
-
 def make_schedule(plan: Plan, robots: int, rules: str = PAPER,
                   collisions: bool | None = None) -> Schedule:
     """Schedule ``plan`` on ``robots`` robots under ``rules`` (``paper`` or ``dag``).
@@ -167,10 +163,10 @@ def make_schedule(plan: Plan, robots: int, rules: str = PAPER,
     if rules == PAPER:
         batches = paper_batches(plan, robots)
         timed = paper_timing(plan, batches)
-        return Schedule(rules, robots, timed, batches, _makespan(plan, timed), False)
+        return Schedule(rules, robots, timed, batches, makespan(plan, timed), False)
     collisions = True if collisions is None else collisions
-    timed = list_schedule(plan, robots, collisions=collisions)
-    return Schedule(rules, robots, timed, None, _makespan(plan, timed), collisions)
+    timed = dag_schedule(plan, robots, collisions=collisions)
+    return Schedule(rules, robots, timed, None, makespan(plan, timed), collisions)
 
 
 def schedule_to_plan(plan: Plan, schedule: Schedule) -> Plan:
@@ -207,4 +203,4 @@ def schedule_from_plan(plan: Plan) -> Schedule:
     collisions = plan.extra.get('collisions', rules == DAG)
     if not isinstance(collisions, bool):
         raise TermesInputError('the schedule\'s "collisions" must be true or false')
-    return Schedule(rules, robots, timed, batches, _makespan(plan, timed), collisions)
+    return Schedule(rules, robots, timed, batches, makespan(plan, timed), collisions)

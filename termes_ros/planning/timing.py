@@ -69,6 +69,11 @@ def duration(step: Step) -> int:
     return 2 * len(step.path) + 2
 
 
+def makespan(plan: Plan, timed: Iterable[Timed]) -> int:
+    """When the last step of a timed schedule ends (0 for no steps)."""
+    return max((t.start + duration(plan.steps[t.step]) for t in timed), default=0)
+
+
 def actions(step: Step) -> list[Action]:
     """The step's actions in order, one per time unit (module docstring). O(len(path))."""
     path = list(step.path)
@@ -179,11 +184,10 @@ def replay(plan: Plan, timed: Iterable[Timed], robots: int,
     """
     timed = list(timed)
     heights = np.zeros((len(plan.target), len(plan.target[0])), dtype=np.int64)
-    makespan = max((t.start + duration(plan.steps[t.step]) for t in timed
-                    if 0 <= t.step < len(plan.steps)), default=0)
+    end = makespan(plan, (t for t in timed if 0 <= t.step < len(plan.steps)))
     bad = _shape_error(plan, timed, robots)
     if bad:
-        return ReplayResult(False, bad[0], None, bad[1], heights, makespan)
+        return ReplayResult(False, bad[0], None, bad[1], heights, end)
     conflicts, occupied = _collisions(plan, timed) if collisions else ([], {})
     first_conflict = min(conflicts, default=None)
     events = sorted((t.start + a.offset, t.step, a) for t in timed
@@ -199,18 +203,18 @@ def replay(plan: Plan, timed: Iterable[Timed], robots: int,
             j += 1
         err = _slot_error(plan, heights, events[i:j], entries, occupied)
         if err:
-            return ReplayResult(False, err[1], slot, err[0], heights, makespan)
+            return ReplayResult(False, err[1], slot, err[0], heights, end)
         i = j
     if first_conflict:
         slot, msg, step_id = first_conflict
-        return ReplayResult(False, msg, slot, step_id, heights, makespan)
+        return ReplayResult(False, msg, slot, step_id, heights, end)
     wrong = np.argwhere(heights != np.asarray(plan.target))
     if len(wrong):
         cell = (int(wrong[0][0]), int(wrong[0][1]))
         return ReplayResult(False, f'{len(wrong)} cells miss their target at the end; first '
                             f'{_fmt(cell)} at height {heights[cell]}, target '
-                            f'{plan.target[cell[0]][cell[1]]}', None, None, heights, makespan)
-    return ReplayResult(True, None, None, None, heights, makespan)
+                            f'{plan.target[cell[0]][cell[1]]}', None, None, heights, end)
+    return ReplayResult(True, None, None, None, heights, end)
 
 
 def _slot_error(plan: Plan, heights: np.ndarray, events: list, entries: set[Cell],
