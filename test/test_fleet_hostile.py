@@ -1,0 +1,391 @@
+"""Hostile and broken requests against the ROS-free Coordinator and World (issue 7).
+
+A hypothesis state machine runs a real build with well-behaved robots (register, claim, execute
+the step on the world, report; some die mid-step and lose their lease) and, interleaved, fires
+requests that are wrong by construction: unknown robots, wrong or stale sessions, reused request
+ids, reports for steps the robot does not own, duplicate and late reports, reports for another
+plan, a different plan mid-build, cells outside the grid, illegal moves and block actions. Every
+bad request must be refused with a reason and leave the state exactly as it was (a white-box
+snapshot of the coordinator, its journal and the world); accepted bad requests must be zero.
+Good requests must be accepted, so the state the bad ones hit keeps growing.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from pathlib import Path
+import tempfile
+from typing import Optional
+
+from hypothesis import HealthCheck, settings, strategies as st
+from hypothesis.stateful import (initialize, invariant, precondition, rule,
+                                 RuleBasedStateMachine)
+import numpy as np
+
+from termes_ros.fleet.coordinator import ASSIGNED, CLAIMED, Coordinator, DAG, PAPER
+from termes_ros.fleet.journal import Journal
+from termes_ros.fleet.world import World
+from termes_ros.planning.plan import ADD, plan_id, Step
+from termes_ros.planning.planner import make_plan
+
+PLAN = make_plan([[2, 1], [0, 3]])
+OTHER_PLAN = make_plan([[1]])
+ROWS, COLS = PLAN.shape
+LEASE = 5.0
+ROBOT_IDS = ('r0', 'r1', 'r2')
+GHOST_IDS = ('ghost', 'r9', 'R0', 'r0 ')
+
+outside_cells = st.one_of(
+    st.tuples(st.integers(-3, -1), st.integers(-3, COLS + 2)),
+    st.tuples(st.integers(ROWS, ROWS + 3), st.integers(-3, COLS + 2)),
+    st.tuples(st.integers(0, ROWS - 1), st.sampled_from([-2, -1, COLS, COLS + 1])))
+inside_cells = st.tuples(st.integers(0, ROWS - 1), st.integers(0, COLS - 1))
+sessions = st.text(alphabet='0123456789abcdef', min_size=0, max_size=16)
+
+
+@dataclass
+class Client:
+    """What a well-behaved robot knows about itself."""
+
+    session: str
+    last_request: int = 0
+    step: Optional[Step] = None
+
+    def next_request(self) -> int:
+        self.last_request += 1
+        return self.last_request
+
+
+def perform(world: World, rid: str, step: Step, upto_action: bool = False) -> None:
+    """Execute ``step`` for ``rid`` as the seed describes it; every action must be accepted.
+
+    With ``upto_action`` stop right after the block moved (the robot dies on the structure).
+    """
+    path = list(step.path)
+    actions = []
+    if step.op == ADD:
+        actions.append(lambda: world.pick_up(rid, None, reservoir=True))
+    if path:
+        actions.append(lambda: world.move(rid, path))
+    actions.append(lambda: (world.drop if step.op == ADD else world.pick_up)(rid, step.cell))
+    if not upto_action:
+        if len(path) > 1:
+            actions.append(lambda: world.move(rid, path[-2::-1]))
+        if path:
+            actions.append(lambda: world.leave(rid))
+        if step.op != ADD:
+            actions.append(lambda: world.drop(rid, None, reservoir=True))
+    for act in actions:
+        out = act()
+        assert out.accepted, f'{rid} step {step.id}: {out.reason}'
+
+
+def coordinator_snapshot(coord: Coordinator, journal: Journal) -> object:
+    """Everything the coordinator remembers, except the refusal note it shows on progress."""
+    build = coord._build
+    build_state = None if build is None else {
+        k: v for k, v in vars(build).items() if k not in ('plan', 'ready')}
+    if build is not None:
+        build_state['ready'] = sorted(build.ready)
+    return copy.deepcopy((
+        {rid: vars(r) for rid, r in coord._robots.items()}, build_state,
+        journal.plan_id(), journal.finished(), journal.done_steps(), journal.claimed_steps()))
+
+
+def world_snapshot(world: World) -> object:
+    """Heights, robot bodies and block counters (not the refusal counters)."""
+    return (world.heights.tolist(), {rid: (b.cell, b.carrying) for rid, b in world.robots.items()},
+            world.dropped, world.picked_up)
+
+
+class HostileFleet(RuleBasedStateMachine):
+    """A build under fire; see the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.dir = tempfile.TemporaryDirectory()
+        self.now = 0.0
+        self.journal = Journal(Path(self.dir.name) / 'journal.sqlite')
+        self.coord = Coordinator(LEASE, clock=lambda: self.now, journal=self.journal)
+        self.world = World(ROWS, COLS, PLAN.entries)
+        self.clients: dict[str, Client] = {}
+        self.zombies: list[tuple[str, Client]] = []
+        self.dead: dict[str, Client] = {}
+        self.bad_accepted = 0
+
+    def teardown(self) -> None:
+        self.journal.close()
+        self.dir.cleanup()
+
+    @initialize(rules=st.sampled_from([PAPER, DAG]), robots=st.integers(1, 3))
+    def load(self, rules: str, robots: int) -> None:
+        assert self.coord.load_plan(PLAN, robots, rules).accepted
+
+    # -- checking a bad request -----------------------------------------------------------
+
+    def refused(self, request) -> None:
+        """Send ``request()``; it must be refused with a reason and change nothing."""
+        before = (coordinator_snapshot(self.coord, self.journal), world_snapshot(self.world))
+        answer = request()
+        after = (coordinator_snapshot(self.coord, self.journal), world_snapshot(self.world))
+        if answer.accepted:
+            self.bad_accepted += 1
+        assert not answer.accepted, f'bad request accepted: {answer}'
+        assert answer.reason, f'refusal without a reason: {answer}'
+        assert after == before, f'refused request changed the state ({answer.reason})'
+
+    # -- good robots --------------------------------------------------------------------
+
+    @precondition(lambda self: len(self.clients) < len(ROBOT_IDS))
+    @rule(data=st.data())
+    def register(self, data) -> None:
+        rid = data.draw(st.sampled_from([r for r in ROBOT_IDS if r not in self.clients]))
+        if rid in self.dead:
+            self.world.retire(rid)
+            del self.dead[rid]
+        reg = self.coord.register(rid, plan_id(PLAN))
+        assert reg.accepted, reg.reason
+        self.clients[rid] = Client(reg.session)
+
+    @precondition(lambda self: any(c.step is None for c in self.clients.values()))
+    @rule(data=st.data())
+    def claim(self, data) -> None:
+        rid = data.draw(st.sampled_from(sorted(r for r, c in self.clients.items()
+                                               if c.step is None)))
+        client = self.clients[rid]
+        answer = self.coord.claim(rid, client.session, client.next_request())
+        assert answer.accepted, answer.reason
+        if answer.status == ASSIGNED:
+            client.step = answer.step
+
+    @precondition(lambda self: any(c.step is not None for c in self.clients.values()))
+    @rule(data=st.data())
+    def execute_and_report(self, data) -> None:
+        rid = data.draw(st.sampled_from(sorted(r for r, c in self.clients.items() if c.step)))
+        client = self.clients[rid]
+        perform(self.world, rid, client.step)
+        ack = self.coord.report(rid, client.session, client.next_request(), client.step.id,
+                                True, plan_id(PLAN))
+        assert ack.accepted, ack.reason
+        self.zombies.append((rid, copy.copy(client)))
+        client.step = None
+
+    @precondition(lambda self: any(c.step is not None for c in self.clients.values()))
+    @rule(data=st.data(), block_moved=st.booleans())
+    def die_mid_step(self, data, block_moved: bool) -> None:
+        """The robot stops for good, before or right after moving its block."""
+        rid = data.draw(st.sampled_from(sorted(r for r, c in self.clients.items() if c.step)))
+        client = self.clients.pop(rid)
+        if block_moved:
+            perform(self.world, rid, client.step, upto_action=True)
+        self.dead[rid] = client
+        self.zombies.append((rid, copy.copy(client)))
+
+    @rule(seconds=st.floats(0.1, 2 * LEASE))
+    def time_passes(self, seconds: float) -> None:
+        """Time passes; live robots keep their leases, dead ones lose them."""
+        self.now += seconds
+        for rid, client in self.clients.items():
+            if seconds < LEASE:
+                assert self.coord.heartbeat(rid, client.session).accepted
+        for rid in self.coord.expire_leases(lambda: self.world.heights.tolist()):
+            self.clients.pop(rid, None)
+            self.dead.pop(rid, None)
+            self.world.retire(rid)
+
+    # Good requests are drawn as often as two bad ones each, so builds get somewhere.
+    claim_again = claim
+    execute_and_report_again = execute_and_report
+    register_again = register
+
+    # -- bad requests to the coordinator --------------------------------------------------
+
+    @rule(rid=st.sampled_from(GHOST_IDS), session=sessions, request=st.integers(0, 2 ** 40))
+    def claim_by_unknown_robot(self, rid: str, session: str, request: int) -> None:
+        self.refused(lambda: self.coord.claim(rid, session, request))
+
+    @rule(rid=st.sampled_from(GHOST_IDS), session=sessions, step=st.integers(-3, 15),
+          done=st.booleans())
+    def report_by_unknown_robot(self, rid: str, session: str, step: int, done: bool) -> None:
+        self.refused(lambda: self.coord.report(rid, session, 1, step, done))
+
+    @rule(rid=st.sampled_from(GHOST_IDS + ROBOT_IDS), session=sessions)
+    def heartbeat_with_wrong_session(self, rid: str, session: str) -> None:
+        client = self.clients.get(rid)
+        if client is None or session != client.session:
+            self.refused(lambda: self.coord.heartbeat(rid, session))
+
+    @precondition(lambda self: self.clients)
+    @rule(data=st.data(), session=sessions)
+    def claim_with_wrong_session(self, data, session: str) -> None:
+        rid = data.draw(st.sampled_from(sorted(self.clients)))
+        if session != self.clients[rid].session:
+            self.refused(lambda: self.coord.claim(rid, session, 10 ** 9))
+
+    @precondition(lambda self: any(c.last_request for c in self.clients.values()))
+    @rule(data=st.data())
+    def reused_request_id(self, data) -> None:
+        rid = data.draw(st.sampled_from(sorted(r for r, c in self.clients.items()
+                                               if c.last_request)))
+        client = self.clients[rid]
+        old = data.draw(st.integers(0, client.last_request))
+        self.refused(lambda: self.coord.claim(rid, client.session, old))
+        if client.step is not None:
+            self.refused(lambda: self.coord.report(rid, client.session, old, client.step.id,
+                                                   True))
+
+    @precondition(lambda self: self.clients)
+    @rule(data=st.data(), step=st.integers(-3, len(PLAN.steps) + 3), done=st.booleans())
+    def report_step_not_owned(self, data, step: int, done: bool) -> None:
+        rid = data.draw(st.sampled_from(sorted(self.clients)))
+        client = self.clients[rid]
+        if client.step is not None and client.step.id == step:
+            return
+        self.refused(lambda: self.coord.report(rid, client.session, client.last_request + 1,
+                                               step, done))
+
+    @precondition(lambda self: len(self.clients) > 1
+                  and any(c.step is not None for c in self.clients.values()))
+    @rule(data=st.data(), done=st.booleans())
+    def report_step_of_another_robot(self, data, done: bool) -> None:
+        owner = data.draw(st.sampled_from(sorted(r for r, c in self.clients.items() if c.step)))
+        rid = data.draw(st.sampled_from(sorted(r for r in self.clients if r != owner)))
+        client = self.clients[rid]
+        self.refused(lambda: self.coord.report(rid, client.session, client.last_request + 1,
+                                               self.clients[owner].step.id, done))
+
+    @precondition(lambda self: any(c.step is not None for c in self.clients.values()))
+    @rule(data=st.data(), hint=st.sampled_from(['0' * 16, plan_id(OTHER_PLAN), 'x']))
+    def report_for_other_plan(self, data, hint: str) -> None:
+        rid = data.draw(st.sampled_from(sorted(r for r, c in self.clients.items() if c.step)))
+        client = self.clients[rid]
+        self.refused(lambda: self.coord.report(rid, client.session, client.last_request + 1,
+                                               client.step.id, True, hint))
+
+    @precondition(lambda self: self.zombies)
+    @rule(data=st.data(), done=st.booleans())
+    def late_or_duplicate_report(self, data, done: bool) -> None:
+        """A report from a robot's past: its step done since, or its session replaced."""
+        rid, past = data.draw(st.sampled_from(self.zombies))
+        now = self.clients.get(rid) or self.dead.get(rid)
+        if past.step is None or (now is not None and now.step is not None
+                                 and now.step.id == past.step.id and now.session == past.session):
+            return
+        self.refused(lambda: self.coord.report(rid, past.session, past.last_request + 1,
+                                               past.step.id, done))
+
+    @precondition(lambda self: not self.coord.finished)
+    @rule(reset=st.just(False))
+    def different_plan_mid_build(self, reset: bool) -> None:
+        self.refused(lambda: self.coord.load_plan(OTHER_PLAN, 2, PAPER, reset=reset))
+
+    @rule(robots=st.integers(-2, 0), rules=st.sampled_from(['paper', 'dag', 'PAPER', '', 'x']))
+    def malformed_plan_request(self, robots: int, rules: str) -> None:
+        self.refused(lambda: self.coord.load_plan(PLAN, robots, rules))
+
+    @rule(hint=st.sampled_from(['0' * 16, plan_id(OTHER_PLAN)]))
+    def register_for_other_plan(self, hint: str) -> None:
+        self.refused(lambda: self.coord.register('r0', hint))
+
+    @rule()
+    def register_without_id(self) -> None:
+        self.refused(lambda: self.coord.register(''))
+
+    # -- bad requests to the world ------------------------------------------------------
+
+    @rule(rid=st.sampled_from(ROBOT_IDS + GHOST_IDS), cells=st.lists(
+        st.one_of(inside_cells, outside_cells), min_size=1, max_size=4), data=st.data())
+    def move_outside_the_grid(self, rid: str, cells, data) -> None:
+        cells.insert(data.draw(st.integers(0, len(cells))), data.draw(outside_cells))
+        self.refused(lambda: self.world.move(rid, cells))
+
+    @rule(rid=st.sampled_from(ROBOT_IDS + GHOST_IDS), cell=outside_cells, drop=st.booleans())
+    def block_action_outside_the_grid(self, rid: str, cell, drop: bool) -> None:
+        self.refused(lambda: (self.world.drop if drop else self.world.pick_up)(rid, cell))
+
+    @rule(rid=st.sampled_from(ROBOT_IDS + GHOST_IDS), a=inside_cells, b=inside_cells)
+    def move_not_adjacent(self, rid: str, a, b) -> None:
+        if abs(a[0] - b[0]) + abs(a[1] - b[1]) != 1:
+            self.refused(lambda: self.world.move(rid, [PLAN.entries[0], a, b][-2 if a == b
+                                                                              else 0:]))
+
+    @rule(rid=st.sampled_from(ROBOT_IDS + GHOST_IDS), cell=inside_cells)
+    def enter_off_an_entry(self, rid: str, cell) -> None:
+        if self.world.robots.get(rid) is None or self.world.robots[rid].cell is None:
+            if cell not in PLAN.entries:
+                self.refused(lambda: self.world.move(rid, [cell]))
+
+    @rule(rid=st.sampled_from(ROBOT_IDS + GHOST_IDS), cell=st.one_of(inside_cells,
+                                                                     st.none()),
+          reservoir=st.booleans())
+    def drop_without_a_block(self, rid: str, cell, reservoir: bool) -> None:
+        body = self.world.robots.get(rid)
+        if body is None or not body.carrying:
+            self.refused(lambda: self.world.drop(rid, cell or (0, 0), reservoir))
+
+    @rule(rid=st.sampled_from(ROBOT_IDS + GHOST_IDS))
+    def empty_move_or_leave_off_the_grid(self, rid: str) -> None:
+        self.refused(lambda: self.world.move(rid, []))
+        body = self.world.robots.get(rid)
+        if body is None or body.cell is None:
+            self.refused(lambda: self.world.leave(rid))
+
+    @precondition(lambda self: any(b.cell is not None for b in self.world.robots.values()))
+    @rule(data=st.data())
+    def reservoir_from_the_grid(self, data) -> None:
+        rid = data.draw(st.sampled_from(sorted(r for r, b in self.world.robots.items()
+                                               if b.cell is not None)))
+        body = self.world.robots[rid]
+        act = self.world.drop if body.carrying else self.world.pick_up
+        self.refused(lambda: act(rid, None, reservoir=True))
+
+    # -- invariants -----------------------------------------------------------------------
+
+    @invariant()
+    def no_bad_request_accepted(self) -> None:
+        assert self.bad_accepted == 0
+
+    @invariant()
+    def heights_follow_done_steps(self) -> None:
+        """Every cell without a step in flight holds exactly what the done steps put there."""
+        build = self.coord._build
+        if build is None:
+            return
+        in_flight = {build.plan.steps[s].cell for s, st_ in enumerate(build.state)
+                     if st_ == CLAIMED}
+        for (r, c), h in np.ndenumerate(self.world.heights):
+            if (r, c) not in in_flight:
+                assert h == build.done_height.get((r, c), 0), (r, c)
+
+    @invariant()
+    def blocks_are_accounted_for(self) -> None:
+        """Taken from the reservoir - returned = on the grid + carried (alive or retired)."""
+        w = self.world
+        carried = sum(b.carrying for b in w.robots.values())
+        assert (w.taken_from_reservoir - w.returned_to_reservoir
+                == int(w.heights.sum()) + carried + w.held_by_retired)
+
+
+TestHostileFleet = HostileFleet.TestCase
+TestHostileFleet.settings = settings(max_examples=40, stateful_step_count=50, deadline=None,
+                                     suppress_health_check=[HealthCheck.too_slow])
+
+
+def test_good_robots_alone_finish_the_build() -> None:
+    """The machine's good requests really build: two robots alone reach the target."""
+    world = World(ROWS, COLS, PLAN.entries)
+    coord = Coordinator(LEASE, clock=lambda: 0.0)
+    assert coord.load_plan(PLAN, 2, PAPER).accepted
+    clients = {rid: Client(coord.register(rid).session) for rid in ROBOT_IDS[:2]}
+    for _ in range(len(PLAN.steps)):
+        for rid, client in clients.items():
+            answer = coord.claim(rid, client.session, client.next_request())
+            client.step = answer.step if answer.status == ASSIGNED else None
+        for rid, client in clients.items():
+            if client.step is not None:
+                perform(world, rid, client.step)
+                assert coord.report(rid, client.session, client.next_request(),
+                                    client.step.id, True).accepted
+    assert coord.finished
+    assert world.heights.tolist() == PLAN.target
