@@ -37,7 +37,7 @@ from __future__ import annotations
 import bisect
 import heapq
 
-from termes_ros.planning.plan import Cell, Plan
+from termes_ros.planning.plan import Cell, Plan, Step
 from termes_ros.planning.simulate import GROUND, action_error, move_error
 from termes_ros.planning.timing import (
     BLOCK, MOVE, RESERVOIR, Action, Timed, actions, duration, makespan, positions)
@@ -187,6 +187,17 @@ class _Timeline:
                     self.touches.setdefault(cell, []).append((slot, i, act))
 
 
+def _near_entry_first(step: Step) -> list[tuple[int, Cell]]:
+    """The step's ``(offset, cell)`` positions on the grid, cells near the entry first.
+
+    Robots meet most often on the shared trunk near the entry, so a collision check in this
+    order usually stops at its first few lookups.
+    """
+    depth = {cell: k for k, cell in enumerate(step.path)}
+    on_grid = [(k, c) for k, c in enumerate(positions(step)) if c is not GROUND]
+    return sorted(on_grid, key=lambda kc: (depth[kc[1]], kc[0]))
+
+
 def _free_robot(busy: list[list[tuple[int, int]]], start: int, end: int) -> int | None:
     """A robot with nothing to do during ``[start, end)``, or None. O(robots log steps)."""
     for robot, spans in enumerate(busy):
@@ -227,7 +238,7 @@ def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
     while ready:
         i = heapq.heappop(ready)[1]
         acts = actions(steps[i])
-        where = [(k, c) for k, c in enumerate(positions(steps[i])) if c is not GROUND]
+        where = _near_entry_first(steps[i])
         length = duration(steps[i])
         t = max((out[p].start for p in preds[i]), default=0)
         while True:
