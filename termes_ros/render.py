@@ -120,7 +120,7 @@ def render(path: str | Path, heights: Any, title: str | None = None, plan: Plan 
     if tree and plan is None:
         raise TermesInputError('drawing the tree needs a plan, not a bare structure')
     panels = 1 + bool(tree)
-    fig = plt.figure(figsize=(7 * panels, 6 + (4 if gantt else 0)))
+    fig = plt.figure(figsize=(max(7 * panels, 12 if gantt else 0), 6 + (4 if gantt else 0)))
     grid = fig.add_gridspec(2 if gantt else 1, panels, height_ratios=[3, 2] if gantt else None)
     ax = fig.add_subplot(grid[0, 0], projection='3d')
     draw_bars(ax, heights)
