@@ -18,8 +18,9 @@ SHELL := /bin/bash
 
 VENV := .venv
 VPY := $(VENV)/bin/python
-# The interpreter .venv is made from; override with `make PYTHON=/path/to/python3.11`.
-PYTHON ?= python3.11
+# The interpreter .venv is made from (python3.11, else python3 if that is 3.11); override with
+# `make PYTHON=/path/to/python3.11`.
+PYTHON ?= $(or $(shell command -v python3.11),$(shell command -v python3),python3.11)
 # The venv root is also the ROS prefix: share/ament_index and the CMake configs live there.
 ROS_PREFIX := $(abspath $(VENV))
 ROS_BUILD_ENV := AMENT_PREFIX_PATH=$(ROS_PREFIX) CMAKE_PREFIX_PATH=$(ROS_PREFIX)
@@ -31,6 +32,7 @@ STAMP_MSGS := $(VENV)/.stamp-termes_msgs
 STAMP_PKG := $(VENV)/.stamp-termes_ros
 ENV_SCRIPT := $(VENV)/setup.bash
 MSGS_BUILD := $(VENV)/build/termes_msgs
+MSGS_LOG := $(MSGS_BUILD)/build.log
 MSG_FILES := $(sort $(wildcard msg_defs/msg/*.msg msg_defs/srv/*.srv))
 # Changes whenever a definition file is added or removed, so removals rebuild too.
 MSG_LIST := $(VENV)/.termes_msgs-files
@@ -72,13 +74,18 @@ $(MSG_LIST): FORCE | $(STAMP_VENV)
 
 # termes_msgs into the .venv prefix; the old Python package is dropped first so a removed
 # message cannot linger.
+# The build's output goes to $(MSGS_LOG) and is shown only when it fails.
 $(STAMP_MSGS): $(STAMP_VENV) $(MSG_LIST) $(MSG_FILES) msg_defs/CMakeLists.txt msg_defs/package.xml
-	$(ROS_BUILD_ENV) cmake -S msg_defs -B $(MSGS_BUILD) -G '$(CMAKE_GENERATOR)' \
-	  -DCMAKE_INSTALL_PREFIX=$(ROS_PREFIX) -DPython3_EXECUTABLE=$(abspath $(VPY)) \
-	  -DBUILD_TESTING=OFF --log-level=WARNING
-	$(ROS_BUILD_ENV) cmake --build $(MSGS_BUILD)
-	rm -rf $(VENV)/lib/python3.11/site-packages/termes_msgs
-	cmake --install $(MSGS_BUILD) > $(MSGS_BUILD)/install.log
+	@echo "building termes_msgs into $(VENV) (log: $(MSGS_LOG))"
+	@mkdir -p $(MSGS_BUILD)
+	@{ $(ROS_BUILD_ENV) cmake -S msg_defs -B $(MSGS_BUILD) -G '$(CMAKE_GENERATOR)' \
+	     -DCMAKE_INSTALL_PREFIX=$(ROS_PREFIX) -DPython3_EXECUTABLE=$(abspath $(VPY)) \
+	     -DBUILD_TESTING=OFF \
+	   && $(ROS_BUILD_ENV) cmake --build $(MSGS_BUILD) \
+	   && rm -rf $(VENV)/lib/python3.11/site-packages/termes_msgs \
+	   && cmake --install $(MSGS_BUILD); } > $(MSGS_LOG) 2>&1 \
+	  || { tail -n 40 $(MSGS_LOG); echo "error: building termes_msgs failed, see $(MSGS_LOG)" >&2; \
+	       exit 1; }
 	@touch $@
 
 # Editable, so source edits need no reinstall; --use-pep517 makes pip write the console scripts
