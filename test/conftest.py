@@ -2,8 +2,8 @@
 
 Every test that touches DDS gets a localhost-only discovery range and a ROS domain id of its own,
 so tests never talk to each other or to anything off this machine. Set TERMES_TEST_DOMAIN_BASE to
-move the whole range (parallel runs on one machine must not share a base). ROS log files go to the
-test's temporary directory, not ~/.ros.
+move the whole range (parallel runs on one machine must not share a base). ROS log files of a test
+go to its temporary directory, not ~/.ros.
 """
 
 from __future__ import annotations
@@ -21,6 +21,11 @@ _DOMAIN_BASE_MAX = 232 - _DOMAIN_SLOTS + 1  # 232 is the highest ROS_DOMAIN_ID F
 if not 0 <= _DOMAIN_BASE <= _DOMAIN_BASE_MAX:
     raise pytest.UsageError(f'TERMES_TEST_DOMAIN_BASE must be in 0..{_DOMAIN_BASE_MAX}')
 _next_slot = itertools.count()
+
+# Safety net for a test that touches DDS without ros_env: the whole session stays on localhost
+# and inside the range.
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ['ROS_DOMAIN_ID'] = str(_DOMAIN_BASE)
 
 
 @pytest.fixture
