@@ -73,8 +73,7 @@ $(MSG_LIST): FORCE | $(STAMP_VENV)
 	@echo '$(MSG_FILES)' | cmp -s - $@ || echo '$(MSG_FILES)' > $@
 
 # termes_msgs into the .venv prefix; the old Python package is dropped first so a removed
-# message cannot linger.
-# The build's output goes to $(MSGS_LOG) and is shown only when it fails.
+# message cannot linger. The build's output goes to $(MSGS_LOG), shown only when it fails.
 $(STAMP_MSGS): $(STAMP_VENV) $(MSG_LIST) $(MSG_FILES) msg_defs/CMakeLists.txt msg_defs/package.xml
 	@echo "building termes_msgs into $(VENV) (log: $(MSGS_LOG))"
 	@mkdir -p $(MSGS_BUILD)
