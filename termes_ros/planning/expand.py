@@ -18,11 +18,12 @@ def expand_steps(ws: Workspace, tree: RootedTree, markers: list[list[int]]) -> l
     """The steps of the plan given by global ``markers`` on ``tree``, in execution order.
 
     A step on ``x`` walks the tree path from the root to ``parent(x)``; the path is empty
-    when ``x`` is the root (the robot acts from the ground).
+    when ``x`` is the root (the robot acts from the ground). When the tree's root is the
+    virtual ground node (id ``ws.n``), paths start at each cell's own entry.
     """
     depth = tree.depth
     keys = []
-    for v, m in enumerate(markers):
+    for v, m in enumerate(markers[:ws.n]):
         for w in range(1, len(m)):
             a, b = m[w - 1], m[w]
             if a < b:
@@ -35,7 +36,7 @@ def expand_steps(ws: Workspace, tree: RootedTree, markers: list[list[int]]) -> l
                 keys.extend((w, -level, depth[v], v) for level in range(b + 1, a + 1))
     keys.sort()
     cells = [ws.cell_of(i) for i in range(ws.n)]
-    paths: dict[int, tuple[tuple[int, int], ...]] = {-1: ()}
+    paths: dict[int, tuple[tuple[int, int], ...]] = {-1: (), ws.n: ()}
     steps = []
     for k, (w, _, _, v) in enumerate(keys):
         p = tree.parent[v]

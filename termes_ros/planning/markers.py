@@ -19,7 +19,8 @@ min, max) and solves a 1-D DP over waves and heights for its own markers.
 Per node: child placement is greedy (longest child plan first, smallest even delay that keeps
 the parent feasible, checked by interval propagation in O(K)); then the exact DP costs
 O(K * Hmax) for K waves. A node's plan depends only on its target and its children's plans, so
-the local search re-solves one changed subtree and its ancestors (:class:`TreeDP`).
+the local search re-solves one changed subtree and its ancestors (:class:`TreeDP`,
+:mod:`termes_ros.planning.search`).
 
 Score (the seed's Compute-Tree-Score) = sum over nodes of sum |marker changes| = steps.
 """
@@ -270,19 +271,31 @@ def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodeP
     return NodePlan(m, req, cost, delays)
 
 
-class TreeDP:
-    """Node plans of a whole tree, re-solvable one subtree at a time.
+def ground_plan(kids: list[tuple[int, NodePlan]]) -> NodePlan:
+    """Plan of the virtual ground node above several entries: their subtrees run side by side.
 
-    ``children`` is owned by the caller (the local search edits it); ``resolve`` recomputes the
-    given nodes and their ancestors bottom-up and stops climbing where a plan's demands on its
-    parent did not change.
+    The ground never changes and is no robot's path, so its only condition is S3 on each entry
+    (enforced by the entries' own cap); every entry subtree starts at wave 1.
+    """
+    waves = max((kid.waves for _, kid in kids), default=0)
+    return NodePlan([0] * (waves + 1), [None] * (waves + 1), 0, [(c, 0) for c, _ in kids])
+
+
+class TreeDP:
+    """Node plans of a whole tree; a node's plan depends only on its children's plans.
+
+    ``root`` is either a grid cell (the single entry, height cap 1 by S3) or the virtual ground
+    node ``len(target)``, whose children are all entries (each capped at 1): a spanning forest
+    hanging off the border. The local search edits ``parent``/``children`` and re-solves nodes
+    with :meth:`solve`; ``score`` is the sum of the nodes' own costs.
     """
 
     def __init__(self, target: list[int], parent: list[int], root: int) -> None:
-        self.target = target
+        self.ground = root if root >= len(target) else -1
+        self.target = list(target) + [0] * (len(parent) - len(target))
         self.parent = list(parent)
         self.root = root
-        self.cap = max(target)
+        self.cap = max(self.target)
         self.children: list[list[int]] = [[] for _ in parent]
         for v, p in enumerate(parent):
             if p >= 0:
@@ -290,33 +303,23 @@ class TreeDP:
         self.plans: list[NodePlan | None] = [None] * len(parent)
         self.score = 0
         for v in reversed(RootedTree(self.parent, root).preorder):
-            self.plans[v] = self._solve(v)
-            self.score += self._cost(v)
+            plan = self.plans[v] = self.solve(v)
+            if plan is not None:
+                self.score += plan.cost
 
-    def _cost(self, v: int) -> int:
-        p = self.plans[v]
-        return 0 if p is None else p.cost
-
-    def _solve(self, v: int) -> NodePlan | None:
+    def solve(self, v: int) -> NodePlan | None:
+        """Plan of ``v`` from its children's current plans (not stored)."""
         plans = self.plans
         kids = [(c, plans[c]) for c in self.children[v] if plans[c] is not None]
-        cap = 1 if v == self.root else self.cap
+        if v == self.ground:
+            return ground_plan(kids)
+        p = self.parent[v]
+        cap = 1 if p < 0 or p == self.ground else self.cap
         return solve_node(self.target[v], kids, cap)
 
-    def resolve(self, nodes: list[int], depth: list[int]) -> None:
-        """Re-solve ``nodes`` (their children changed) and, as needed, their ancestors."""
-        pending = set(nodes)
-        while pending:
-            v = max(pending, key=depth.__getitem__)
-            pending.discard(v)
-            old = self.plans[v]
-            new = self._solve(v)
-            self.plans[v] = new
-            self.score += (0 if new is None else new.cost) - (0 if old is None else old.cost)
-            same = new.same_summary(old) if new is not None else old is None
-            p = self.parent[v]
-            if not same and p >= 0:
-                pending.add(p)
+    def entries(self) -> list[int]:
+        """The entry cells: the root, or the ground's children."""
+        return sorted(self.children[self.ground]) if self.ground >= 0 else [self.root]
 
     def global_markers(self) -> list[list[int]]:
         """Markers of every node on the global clock (all lists of length waves + 1)."""
@@ -341,7 +344,10 @@ class TreeDP:
 
 
 def solve_markers(tree: RootedTree, target_flat: list[int]) -> list[list[int]]:
-    """Markers of every node at the global wave boundaries (see :class:`TreeDP`)."""
+    """Markers of every node at the global wave boundaries (see :class:`TreeDP`).
+
+    ``tree`` spans the grid, or the grid plus the virtual ground node as its root.
+    """
     return TreeDP(target_flat, tree.parent, tree.root).global_markers()
 
 

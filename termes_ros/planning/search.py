@@ -1,0 +1,270 @@
+"""Local search on trees (the seed's Algorithm 2) with incremental scoring.
+
+A *flip* adds a non-tree edge ``(u, v)`` and removes another edge ``e`` of the cycle it closes:
+the subtree below ``e`` is re-hung from ``u`` onto ``v``, the tree path between ``u`` and ``e``
+reversing its direction. A node's marker plan depends only on its children's plans
+(:class:`~termes_ros.planning.markers.TreeDP`), so scoring a flip re-solves the reversed path
+(bottom-up), then ``v``, the old parent of the cut subtree and their ancestors, climbing only
+while a node's demands on its parent change. Every candidate is scored by applying the flip and
+undoing it; the undo restores the very plan objects, so the state never drifts.
+
+The search follows the seed: draw a non-tree edge whose endpoints are closer than ``c`` in the
+tree (no filter when ``c`` is None); score every other cycle edge; remove a random strictly
+better one, else the least recently used equal one (random ties), else with probability
+``0.5 * exp(-flips / 1000)`` a random cycle edge, else draw again without counting a flip; mark
+both edges used at iteration ``flips``. ``return_best`` (default) returns the best tree seen,
+``False`` the final tree as published.
+
+Beyond the seed, ``entries='border'`` roots the tree at a virtual ground node joined to every
+border cell: a flip through the ground moves, adds or drops entries, so the search finds a
+spanning forest hanging off the border (every step walks from its own entry).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+import random
+import time
+from typing import Callable
+
+from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.markers import TreeDP
+from termes_ros.planning.trees import RootedTree
+from termes_ros.planning.workspace import Workspace
+
+ENTRIES = ('corner', 'border')
+MIN_CYCLE_FILTER = 4
+"""Grid cycles have at least 4 edges, so a filter ``c`` below 4 would admit no edge at all."""
+
+
+@dataclass
+class SearchResult:
+    """Outcome of a local search: the returned tree and the score trajectory."""
+
+    tree: RootedTree
+    score: int
+    initial_score: int
+    best_score: int
+    final_score: int
+    flips: int
+    iterations: int
+    seconds: float
+    history: list[int] = field(default_factory=list)
+
+    @property
+    def flips_per_second(self) -> float:
+        """Flips made per second of search."""
+        return self.flips / self.seconds if self.seconds > 0 else float('inf')
+
+
+class TreeSearchState:
+    """A spanning tree of the workspace (optionally plus the ground) with its node plans.
+
+    Supports scoring a flip incrementally (:meth:`flip_delta`) and committing it (:meth:`flip`).
+    """
+
+    def __init__(self, ws: Workspace, tree: RootedTree, entries: str = 'corner') -> None:
+        if entries not in ENTRIES:
+            raise TermesInputError(f'entries must be one of {", ".join(ENTRIES)}, got {entries!r}')
+        parent, root = list(tree.parent), tree.root
+        self.edges = list(ws.edges)
+        if entries == 'border' and len(parent) == ws.n:
+            ground = ws.n
+            parent.append(-1)
+            parent[root] = ground
+            root = ground
+            self.edges += [(b, ground) for b in ws.border_ids()]
+        self.n_grid = ws.n
+        self.dp = TreeDP(ws.target_flat, parent, root)
+        self.parent = self.dp.parent
+        self.children = self.dp.children
+        self.plans = self.dp.plans
+        self.depth = list(RootedTree(parent, root).depth)
+        self.in_tree = {(min(v, p), max(v, p)) for v, p in enumerate(parent) if p >= 0}
+
+    @property
+    def score(self) -> int:
+        """Score (number of steps) of the current tree."""
+        return self.dp.score
+
+    def tree(self) -> RootedTree:
+        """The current tree as a RootedTree (a copy)."""
+        return RootedTree(list(self.parent), self.dp.root)
+
+    def tree_paths(self, u: int, v: int) -> tuple[list[int], list[int]]:
+        """Nodes from ``u`` and from ``v`` up to (not including) their lowest common ancestor.
+
+        The tree edges of the cycle closed by ``(u, v)`` are ``(y, parent[y])`` for these y.
+        O(cycle length).
+        """
+        parent, depth = self.parent, self.depth
+        a: list[int] = []
+        b: list[int] = []
+        du, dv = depth[u], depth[v]
+        while du > dv:
+            a.append(u)
+            u = parent[u]
+            du -= 1
+        while dv > du:
+            b.append(v)
+            v = parent[v]
+            dv -= 1
+        while u != v:
+            a.append(u)
+            b.append(v)
+            u = parent[u]
+            v = parent[v]
+        return a, b
+
+    def _reparent(self, nodes: list[int], parents: list[int]) -> None:
+        children, parent = self.children, self.parent
+        for y in nodes:
+            children[parent[y]].remove(y)
+        for y, p in zip(nodes, parents):
+            parent[y] = p
+            children[p].append(y)
+
+    def _apply(self, path: list[int], v: int) -> tuple[int, list, list[int]]:
+        """Re-hang ``path[-1]``'s subtree from ``path[0]`` onto ``v`` and re-solve what changed.
+
+        Returns the score change, the plan undo log and the old parents of ``path``.
+        """
+        parent, plans, dp, depth = self.parent, self.plans, self.dp, self.depth
+        old_parents = [parent[y] for y in path]
+        px = old_parents[-1]
+        self._reparent(path, [v] + path[:-1])
+        log = []
+        delta = 0
+        for y in reversed(path):
+            old = plans[y]
+            new = plans[y] = dp.solve(y)
+            log.append((y, old))
+            delta += (0 if new is None else new.cost) - (0 if old is None else old.cost)
+        pending = {v, px}
+        while pending:
+            y = max(pending, key=depth.__getitem__)
+            pending.discard(y)
+            old = plans[y]
+            new = plans[y] = dp.solve(y)
+            log.append((y, old))
+            if new is None:
+                changed = old is not None
+            else:
+                delta += new.cost
+                changed = old is None or new.req != old.req
+            if old is not None:
+                delta -= old.cost
+            if changed and parent[y] >= 0:
+                pending.add(parent[y])
+        dp.score += delta
+        return delta, log, old_parents
+
+    def _undo(self, path: list[int], delta: int, log: list, old_parents: list[int]) -> None:
+        plans = self.plans
+        for y, old in reversed(log):
+            plans[y] = old
+        self.dp.score -= delta
+        self._reparent(path, old_parents)
+
+    @staticmethod
+    def _flip_path(u: int, v: int, a: list[int], b: list[int],
+                   x: int, side_a: bool) -> tuple[list[int], int]:
+        """Path from the new attachment point to ``x`` and the node it hangs from."""
+        if side_a:
+            return a[:a.index(x) + 1], v
+        return b[:b.index(x) + 1], u
+
+    def flip_delta(self, path: list[int], hang: int) -> int:
+        """Score change of re-hanging ``path[-1]``'s subtree via ``path[0]`` onto ``hang``."""
+        delta, log, old_parents = self._apply(path, hang)
+        self._undo(path, delta, log, old_parents)
+        return delta
+
+    def flip(self, path: list[int], hang: int) -> None:
+        """Commit the flip (see :meth:`flip_delta`), updating tree edges and depths."""
+        x = path[-1]
+        removed = (min(x, self.parent[x]), max(x, self.parent[x]))
+        self._apply(path, hang)
+        self.in_tree.discard(removed)
+        self.in_tree.add((min(path[0], hang), max(path[0], hang)))
+        depth, children = self.depth, self.children
+        stack = [path[0]]
+        depth[path[0]] = depth[hang] + 1
+        while stack:
+            y = stack.pop()
+            for c in children[y]:
+                depth[c] = depth[y] + 1
+                stack.append(c)
+
+
+def local_search(ws: Workspace, tree: RootedTree, max_flips: int, cycle_filter: int | None = None,
+                 seed: int = 0, entries: str = 'corner', return_best: bool = True,
+                 max_iterations: int | None = None,
+                 progress: Callable[[int, int, int], None] | None = None) -> SearchResult:
+    """Local-Search-on-Trees from ``tree`` (seed Algorithm 2); see the module doc.
+
+    ``max_iterations`` (default ``50 * max_flips + 1000``) bounds the draws, flips or not, so a
+    search stuck where no move is accepted still ends. ``progress(flips, score, best)`` is called
+    after every flip. Cost per iteration: one re-solve per cycle edge, each O(reversed path +
+    climbing ancestors) node solves.
+    """
+    if max_flips < 0:
+        raise TermesInputError(f'the number of flips must be non-negative, got {max_flips}')
+    if cycle_filter is not None and cycle_filter < MIN_CYCLE_FILTER:
+        raise TermesInputError(f'cycle filter must be at least {MIN_CYCLE_FILTER}, got '
+                               f'{cycle_filter} (grid cycles have 4 edges or more)')
+    start = time.perf_counter()
+    rng = random.Random(seed)
+    state = TreeSearchState(ws, tree, entries)
+    initial = best = score = state.score
+    best_parent = list(state.parent)
+    last_used: dict[tuple[int, int], int] = {}
+    history = [score]
+    flips = iterations = 0
+    limit = 50 * max_flips + 1000 if max_iterations is None else max_iterations
+    edges, in_tree = state.edges, state.in_tree
+    while flips < max_flips and iterations < limit:
+        iterations += 1
+        u, v = edges[rng.randrange(len(edges))]
+        if (u, v) in in_tree:
+            continue
+        a, b = state.tree_paths(u, v)
+        if cycle_filter is not None and len(a) + len(b) >= cycle_filter:
+            continue
+        improved, equal, moves = [], [], []
+        for side_a, side in ((True, a), (False, b)):
+            for x in side:
+                path, hang = state._flip_path(u, v, a, b, x, side_a)
+                key = (min(x, state.parent[x]), max(x, state.parent[x]))
+                delta = state.flip_delta(path, hang)
+                moves.append((path, hang, key))
+                if delta < 0:
+                    improved.append(len(moves) - 1)
+                elif delta == 0:
+                    equal.append(len(moves) - 1)
+        if improved:
+            pick = rng.choice(improved)
+        elif equal:
+            oldest = min(last_used.get(moves[i][2], -1) for i in equal)
+            pick = rng.choice([i for i in equal if last_used.get(moves[i][2], -1) == oldest])
+        elif rng.random() < 0.5 * math.exp(-flips / 1000):
+            pick = rng.randrange(len(moves))
+        else:
+            continue
+        path, hang, key = moves[pick]
+        state.flip(path, hang)
+        score = state.score
+        last_used[(min(u, v), max(u, v))] = last_used[key] = flips
+        flips += 1
+        history.append(score)
+        if score < best:
+            best = score
+            best_parent = list(state.parent)
+        if progress is not None:
+            progress(flips, score, best)
+    result_tree = RootedTree(best_parent, state.dp.root) if return_best else state.tree()
+    return SearchResult(tree=result_tree, score=best if return_best else score,
+                        initial_score=initial, best_score=best, final_score=score, flips=flips,
+                        iterations=iterations, seconds=time.perf_counter() - start,
+                        history=history)

@@ -1,0 +1,95 @@
+"""Local search on trees: incremental scores equal full re-computation; plans stay legal."""
+
+import random
+
+import numpy as np
+import pytest
+
+from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.markers import TreeDP
+from termes_ros.planning.planner import make_plan, plan_on_tree
+from termes_ros.planning.search import TreeSearchState, local_search
+from termes_ros.planning.simulate import simulate
+from termes_ros.planning.structure import random_structure
+from termes_ros.planning.trees import build_tree
+from termes_ros.planning.workspace import Workspace
+
+
+def small_ws(seed, p_empty=0.3):
+    return Workspace(random_structure(5, 5, 5, p_empty, np.random.default_rng(seed)))
+
+
+@pytest.mark.parametrize('entries', ['corner', 'border'])
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_incremental_score_equals_full_recomputation_after_every_flip(entries, seed):
+    ws = small_ws(seed, p_empty=0.3 + 0.2 * seed)
+    state = TreeSearchState(ws, build_tree(ws, 'mst', seed=seed), entries)
+    rng = random.Random(seed)
+    flips = 0
+    while flips < 60:
+        u, v = state.edges[rng.randrange(len(state.edges))]
+        if (u, v) in state.in_tree:
+            continue
+        a, b = state.tree_paths(u, v)
+        x = rng.choice(a + b)
+        path, hang = (a[:a.index(x) + 1], v) if x in a else (b[:b.index(x) + 1], u)
+        before = state.score
+        delta = state.flip_delta(path, hang)
+        assert state.score == before
+        state.flip(path, hang)
+        flips += 1
+        full = TreeDP(ws.target_flat, state.parent, state.dp.root).score
+        assert state.score == full == before + delta
+        assert state.depth == state.tree().depth
+
+
+@pytest.mark.parametrize('entries', ['corner', 'border'])
+def test_search_returns_a_legal_tree_no_worse_than_the_seed(entries):
+    ws = small_ws(5)
+    seed_tree = build_tree(ws, 'rbr')
+    result = local_search(ws, seed_tree, 80, seed=3, entries=entries)
+    assert result.flips == 80 and len(result.history) == 81
+    assert result.best_score == min(result.history) <= result.initial_score
+    plan = plan_on_tree(ws, result.tree)
+    assert len(plan.steps) == result.score == result.best_score
+    assert simulate(plan).ok
+
+
+def test_published_variant_returns_the_final_tree():
+    ws = small_ws(6)
+    result = local_search(ws, build_tree(ws, 'rbr'), 40, seed=1, return_best=False)
+    assert result.score == result.final_score == result.history[-1]
+    assert TreeDP(ws.target_flat, result.tree.parent, result.tree.root).score == result.score
+
+
+def test_search_is_seeded():
+    ws = small_ws(7)
+    tree = build_tree(ws, 'mst')
+    a = local_search(ws, tree, 30, seed=9)
+    b = local_search(ws, tree, 30, seed=9)
+    assert a.history == b.history and a.tree.parent == b.tree.parent
+
+
+def test_cycle_filter_limits_cycle_length():
+    ws = small_ws(8)
+    result = local_search(ws, build_tree(ws, 'mst'), 30, cycle_filter=6, seed=2)
+    assert result.flips == 30
+    with pytest.raises(TermesInputError, match='cycle filter'):
+        local_search(ws, build_tree(ws, 'mst'), 5, cycle_filter=3)
+
+
+def test_border_entries_give_several_entries_and_legal_paths():
+    plan = make_plan(random_structure(6, 6, 4, 0.5, np.random.default_rng(3)), tree='rbr',
+                     search_flips=150, entries='border', seed=1)
+    assert simulate(plan).ok
+    entries = set(plan.entries)
+    assert all(s.path[0] in entries if s.path else s.cell in entries for s in plan.steps)
+
+
+def test_make_plan_search_improves_rbr():
+    structure = random_structure(5, 5, 5, 0.3, np.random.default_rng(4))
+    base = make_plan(structure, tree='rbr')
+    searched = make_plan(structure, tree='rbr', search_flips=100)
+    assert simulate(searched).ok
+    assert searched.score < base.score
+    assert searched.extra['search']['flips'] == 100
