@@ -13,6 +13,7 @@ import time
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan, write_plan
 from termes_ros.planning.planner import make_plan
+from termes_ros.planning.search import ProgressBar, add_search_arguments, search_options
 from termes_ros.planning.structure import FORMATS, MAX_HEIGHT, describe, load_structure
 from termes_ros.planning.trees import TREE_KINDS
 
@@ -39,11 +40,12 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
                         help='rings of zeros around the structure (default: its max height)')
     parser.add_argument('--seed', type=bounded_int(0), default=0, metavar='S',
                         help='seed of every random choice (default: 0)')
+    add_search_arguments(parser)
 
 
 def planner_options(args: argparse.Namespace) -> dict:
     """The ``make_plan`` keyword arguments the parsed flags ask for."""
-    return {'tree': args.tree, 'pad': args.pad, 'seed': args.seed}
+    return {'tree': args.tree, 'pad': args.pad, 'seed': args.seed, **search_options(args)}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -81,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     heights = load_structure(args.structure)
     options = planner_options(args)
     start = time.perf_counter()
-    plan = make_plan(heights, **options)
+    plan = make_plan(heights, **options, progress=ProgressBar(options['search_flips']))
     seconds = time.perf_counter() - start
     settings = ', '.join(f'{k} {v}' for k, v in {**options, 'pad': plan.pad}.items())
     print(f'{args.structure}: {describe(heights)} ({settings})')
