@@ -1,0 +1,93 @@
+"""A node that watches a team build from the outside: plan, batches, progress, world, robots.
+
+Used by ``termes team`` and the end-to-end tests. It checks the rules with
+:class:`~termes_ros.fleet.observer.RuleObserver` from the robots' own published states (each
+RobotState names the robot's last finished step with its start and end times), against the
+planner's batches and the plan's dependencies; it never asks the coordinator.
+"""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+from rclpy.node import Node
+from termes_msgs.msg import Plan as PlanMsg, PlanProgress, RobotState, StepBatch, WorldState
+
+from termes_ros.fleet.observer import Execution, RuleObserver
+from termes_ros.nodes import common
+from termes_ros.nodes.convert import matrix_of, plan_of
+from termes_ros.planning.dag import dag_predecessors
+from termes_ros.planning.plan import Plan
+
+
+def _seconds(t) -> float:
+    return t.sec + t.nanosec * 1e-9
+
+
+class TeamObserver(Node):
+    """Subscribes to everything a team build publishes; see the module docstring."""
+
+    def __init__(self, robot_ids: Sequence[str], **kwargs) -> None:
+        super().__init__('team_observer', **kwargs)
+        self.plan_msg: Optional[PlanMsg] = None
+        self.plan: Optional[Plan] = None
+        self.progress: Optional[PlanProgress] = None
+        self.world: Optional[WorldState] = None
+        self.robot_states: dict[str, RobotState] = {}
+        self._batch_of: dict[int, int] = {}
+        self._batches_seen: set[int] = set()
+        self.batch_count: Optional[int] = None
+        self._executions: list[Execution] = []
+        self.create_subscription(PlanMsg, common.PLAN_TOPIC, self._on_plan, common.latched(1))
+        self.create_subscription(StepBatch, common.BATCHES_TOPIC, self._on_batch,
+                                 common.latched_all())
+        self.create_subscription(PlanProgress, common.PROGRESS_TOPIC, self._on_progress,
+                                 common.reliable(10))
+        self.create_subscription(WorldState, common.WORLD_STATE_TOPIC, self._on_world,
+                                 common.latched(1))
+        for rid in robot_ids:
+            self.create_subscription(RobotState, f'/{rid}/{common.ROBOT_STATE_TOPIC}',
+                                     self._on_robot, common.latched(common.ROBOT_STATE_DEPTH))
+
+    def _on_plan(self, msg: PlanMsg) -> None:
+        self.plan_msg, self.plan = msg, plan_of(msg)
+
+    def _on_batch(self, msg: StepBatch) -> None:
+        self.batch_count = msg.count
+        self._batches_seen.add(msg.index)
+        for step in msg.steps:
+            self._batch_of[step.id] = msg.index
+
+    def _on_progress(self, msg: PlanProgress) -> None:
+        self.progress = msg
+
+    def _on_world(self, msg: WorldState) -> None:
+        self.world = msg
+
+    def _on_robot(self, msg: RobotState) -> None:
+        self.robot_states[msg.robot_id] = msg
+        if msg.last_step_id != RobotState.NO_STEP:
+            self._executions.append(Execution(msg.last_step_id, msg.robot_id,
+                                              _seconds(msg.last_step_started),
+                                              _seconds(msg.last_step_finished)))
+
+    @property
+    def batches_complete(self) -> bool:
+        """Whether every batch of the planner's schedule has arrived."""
+        return self.batch_count is not None and len(self._batches_seen) == self.batch_count
+
+    def heights(self) -> Optional[list[list[int]]]:
+        """The world's latest height matrix (None before the first world state)."""
+        return matrix_of(self.world.heights) if self.world is not None else None
+
+    def rule_observer(self) -> Optional[RuleObserver]:
+        """The rule check over every execution seen so far (None before the plan arrives)."""
+        if self.plan is None:
+            return None
+        n = len(self.plan.steps)
+        observer = RuleObserver(self.plan_msg.rules, n,
+                                [self._batch_of.get(i, -1) for i in range(n)],
+                                dag_predecessors(self.plan))
+        for e in self._executions:
+            observer.record(e)
+        return observer
