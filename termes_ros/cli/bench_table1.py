@@ -1,0 +1,144 @@
+"""``termes bench table1``: the seed's Table 1, seed trees with and without local search.
+
+For 30% and 70% empty random 15x15 structures (max height 15, the instances of ``termes bench
+trees``), plans every instance with the RBR, MST and RMST seed trees, then runs ``--flips``
+flips of local search from each; every plan (0 and N flips) is checked by the simulator. Prints
+mean and standard deviation beside the published figures and the search speed, and writes
+``table1.csv`` (one row per run), ``table1.json`` (the summary) and ``table1.png`` (mean score
+against flips for each seed tree) to ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from multiprocessing import Pool
+from pathlib import Path
+
+from termes_ros.cli.bench_trees import EMPTY, PUBLISHED, SEED_TREES, instances, mean_std, \
+    positive_int
+from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.planner import plan_on_tree
+from termes_ros.planning.search import ENTRIES, local_search
+from termes_ros.planning.simulate import simulate
+from termes_ros.planning.trees import build_tree
+from termes_ros.planning.workspace import Workspace
+
+HISTORY_POINTS = 50
+
+
+def run_one(task: tuple) -> dict:
+    """Seed tree and search for one instance; every plan validated. Runs in a worker."""
+    p_empty, kind, index, structure, flips, seed, cycle_filter, entries = task
+    ws = Workspace(structure)
+    tree = build_tree(ws, kind, seed=seed)
+    row = {'p_empty': p_empty, 'tree': kind, 'instance': index, 'blocks': int(structure.sum())}
+    for label, t in (('seed', tree), ('search', None)):
+        if t is None:
+            result = local_search(ws, tree, flips, cycle_filter=cycle_filter, seed=seed + index,
+                                  entries=entries)
+            t = result.tree
+            step = max(1, len(result.history) // HISTORY_POINTS)
+            row.update(flips=result.flips, seconds=round(result.seconds, 3),
+                       history=result.history[::step] + [result.best_score],
+                       history_step=step, entries=0)
+        plan = plan_on_tree(ws, t)
+        check = simulate(plan)
+        if not check.ok:
+            raise TermesInputError(f'{kind} plan ({label}) failed the simulator: {check.error}')
+        row[f'{label}_steps'] = len(plan.steps)
+        if label == 'search':
+            row['entries'] = len(plan.entries)
+    return row
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    """Mean score against flips, one line per seed tree, one panel per emptiness."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(EMPTY), figsize=(6 * len(EMPTY), 4.5), squeeze=False)
+    for ax, p_empty in zip(axes[0], EMPTY):
+        pub = PUBLISHED[p_empty, SEED_TREES[0]][1][0]
+        for kind in SEED_TREES:
+            runs = [r for r in rows if r['p_empty'] == p_empty and r['tree'] == kind]
+            if not runs:
+                continue
+            length = min(len(r['history']) - 1 for r in runs)
+            step = runs[0]['history_step']
+            mean = [sum(r['history'][k] for r in runs) / len(runs) for k in range(length)]
+            ax.plot([k * step for k in range(length)], mean, label=kind.upper())
+        ax.axhline(pub, color='grey', linestyle='--', label='published, 10000 flips')
+        ax.set_title(f'{p_empty * 100:.0f}% empty, 15x15, max height 15')
+        ax.set_xlabel('flips')
+        ax.set_ylabel('mean score (steps) of the current tree')
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run every configuration, print the table, write CSV, JSON and the plot."""
+    tasks = [(p_empty, kind, i, structure, args.flips, args.seed, args.cycle_filter,
+              args.entries)
+             for p_empty in EMPTY
+             for i, structure in enumerate(instances(args.instances, p_empty, args.seed))
+             for kind in SEED_TREES]
+    with Pool(args.workers) as pool:
+        rows = pool.map(run_one, tasks, chunksize=1)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f'{args.instances} instances, {args.flips} flips, cycle filter {args.cycle_filter}, '
+          f'entries {args.entries}, seed {args.seed}')
+    print(f'{"%empty":>6} {"tree":>5} {"0 flips":>18} {"published":>18} '
+          f'{f"{args.flips} flips":>18} {"published 10000":>18} {"flips/s":>8}')
+    summary = []
+    for p_empty in EMPTY:
+        for kind in SEED_TREES:
+            runs = [r for r in rows if r['p_empty'] == p_empty and r['tree'] == kind]
+            seed_mean, seed_std = mean_std([r['seed_steps'] for r in runs])
+            mean, std = mean_std([r['search_steps'] for r in runs])
+            rate = sum(r['flips'] for r in runs) / max(sum(r['seconds'] for r in runs), 1e-9)
+            (pub0, pub0_std), (pub, pub_std) = PUBLISHED[p_empty, kind]
+            print(f'{p_empty * 100:>5.0f}% {kind:>5} {seed_mean:>9.2f} ({seed_std:>6.2f}) '
+                  f'{pub0:>9.2f} ({pub0_std:>6.2f}) {mean:>9.2f} ({std:>6.2f}) '
+                  f'{pub:>9.2f} ({pub_std:>6.2f}) {rate:>8.1f}')
+            summary.append({'p_empty': p_empty, 'tree': kind, 'flips': args.flips,
+                            'seed_mean': seed_mean, 'seed_std': seed_std, 'search_mean': mean,
+                            'search_std': std, 'published_seed': [pub0, pub0_std],
+                            'published_10000': [pub, pub_std], 'flips_per_second': rate,
+                            'mean_entries': mean_std([r['entries'] for r in runs])[0]})
+    fields = ['p_empty', 'tree', 'instance', 'blocks', 'seed_steps', 'search_steps', 'flips',
+              'seconds', 'entries']
+    with open(out / 'table1.csv', 'w', newline='') as f:
+        writer = csv.DictWriter(f, fieldnames=fields, extrasaction='ignore')
+        writer.writeheader()
+        writer.writerows(rows)
+    keys = ('instances', 'flips', 'seed', 'cycle_filter', 'entries', 'workers')
+    settings = {k: getattr(args, k) for k in keys}
+    (out / 'table1.json').write_text(json.dumps({'settings': settings, 'summary': summary},
+                                                indent=1) + '\n')
+    plot(rows, out / 'table1.png')
+    print(f'all {2 * len(rows)} plans passed the simulator; wrote {out}/table1.csv, '
+          f'table1.json, table1.png')
+    return 0
+
+
+def register(benches: argparse._SubParsersAction) -> None:
+    """Add ``termes bench table1``."""
+    parser = benches.add_parser('table1', help='seed trees with and without local search')
+    parser.add_argument('--instances', type=positive_int, default=100,
+                        help='random structures per emptiness (default 100)')
+    parser.add_argument('--flips', type=int, default=10000, help='flips per search (10000)')
+    parser.add_argument('--workers', type=positive_int, default=2,
+                        help='worker processes (default 2)')
+    parser.add_argument('--seed', type=int, default=0, help='instance and search seed (0)')
+    parser.add_argument('--cycle-filter', type=int, default=None, metavar='C',
+                        help='cycle length filter of the search (default: none)')
+    parser.add_argument('--entries', choices=ENTRIES, default='corner',
+                        help='corner (the seed) or border entries (default: corner)')
+    parser.add_argument('--out', default='out', help='output directory (default out/)')
+    parser.set_defaults(func=run)
