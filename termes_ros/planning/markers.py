@@ -41,23 +41,47 @@ class NodePlan:
     ``cost``: the node's own ``sum |m[j] - m[j-1]|``; ``delays``: ``(child, delay)`` pairs.
     """
 
-    __slots__ = ('m', 'req', 'cost', 'delays')
+    __slots__ = ('m', 'req', 'cost', 'delays', 'relay')
 
     def __init__(self, m: list[int], req: list, cost: int,
-                 delays: list[tuple[int, int]]) -> None:
+                 delays: list[tuple[int, int]], relay: bool = False) -> None:
         self.m = m
         self.req = req
         self.cost = cost
         self.delays = delays
+        self.relay = relay
 
     @property
     def waves(self) -> int:
         """Length K of the local plan."""
         return len(self.m) - 1
 
-    def same_summary(self, other: NodePlan | None) -> bool:
-        """Whether the parent would see no difference (same demands per wave)."""
-        return other is not None and self.req == other.req
+
+def relay_plan(child: int, kid: NodePlan) -> NodePlan | None:
+    """The plan of an empty cell whose only busy child never rises above 1, or None.
+
+    Such a node stays at 0 (cost 0) and passes its child's activity through; the result is
+    what :func:`solve_node` computes, in O(K), and O(1) along a chain of such nodes (the demands
+    list is shared). Long chains of empty cells are common (padding, depth-first trees), so
+    this is the local search's most frequent solve.
+    """
+    req = kid.req
+    if not kid.relay:
+        if any(r is not None and r[1] > 0 for r in req):
+            return None
+        req = [None if r is None else (0, -1, 1 if r[3] >= 2 else INF, r[3]) for r in req]
+    return NodePlan(_zeros(len(req)), req, 0, [(child, 0)], relay=True)
+
+
+_ZEROS: dict[int, list[int]] = {}
+
+
+def _zeros(length: int) -> list[int]:
+    """A shared list of ``length`` zeros (never mutated)."""
+    z = _ZEROS.get(length)
+    if z is None:
+        z = _ZEROS[length] = [0] * length
+    return z
 
 
 def _feasible(lo_b: list[int], a_b: list[int], b_b: list[int], k: int, cap: int) -> bool:
@@ -313,6 +337,10 @@ class TreeDP:
         kids = [(c, plans[c]) for c in self.children[v] if plans[c] is not None]
         if v == self.ground:
             return ground_plan(kids)
+        if len(kids) == 1 and self.target[v] == 0:
+            plan = relay_plan(*kids[0])
+            if plan is not None:
+                return plan
         p = self.parent[v]
         cap = 1 if p < 0 or p == self.ground else self.cap
         return solve_node(self.target[v], kids, cap)

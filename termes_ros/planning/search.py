@@ -154,7 +154,7 @@ class TreeSearchState:
                 changed = old is not None
             else:
                 delta += new.cost
-                changed = old is None or new.req != old.req
+                changed = old is None or (new.req is not old.req and new.req != old.req)
             if old is not None:
                 delta -= old.cost
             if changed and parent[y] >= 0:
