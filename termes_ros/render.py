@@ -20,11 +20,12 @@ from matplotlib.patches import Patch  # noqa: E402
 import numpy as np  # noqa: E402
 
 from termes_ros.planning.errors import TermesInputError  # noqa: E402
-from termes_ros.planning.plan import ADD, Plan  # noqa: E402
+from termes_ros.planning.plan import ADD, REMOVE, Plan  # noqa: E402
+from termes_ros.planning.schedule import DAG, schedule_from_plan  # noqa: E402
 from termes_ros.planning.timing import duration  # noqa: E402
 
 CMAP = 'viridis'
-OP_COLORS = {ADD: '#4c9a2a', 'remove': '#c0392b'}
+OP_COLORS = {ADD: '#4c9a2a', REMOVE: '#c0392b'}
 
 
 def _heights(heights: Any) -> np.ndarray:
@@ -73,31 +74,32 @@ def draw_tree(ax: Any, target: Any, parent: list, root: tuple[int, int] | None) 
 
 
 def draw_gantt(ax: Any, plan: Plan) -> None:
-    """One row per robot, one bar per step (green add, red remove); batch starts dashed."""
-    timed = [(s.extra.get('robot'), s.extra.get('start'), s) for s in plan.steps]
-    if any(not isinstance(r, int) or not isinstance(t, int) for r, t, _ in timed):
-        raise TermesInputError('the plan has no schedule: every step needs "robot" and "start"')
-    robots = plan.extra.get('robots') or 1 + max((r for r, _, _ in timed), default=0)
+    """One row per robot, one bar per step (green add, red remove); batch starts dashed.
+
+    ``plan`` is a scheduled plan (``termes schedule -o``); TermesInputError if it is not.
+    """
+    sched = schedule_from_plan(plan)
+    spans = [(t.robot, t.start, duration(plan.steps[t.step]), plan.steps[t.step].op)
+             for t in sched.timed]
     for op, color in OP_COLORS.items():
-        bars = [(t, duration(s)) for r, t, s in timed if s.op == op]
-        rows = [r for r, _, s in timed if s.op == op]
-        for robot in sorted(set(rows)):
-            ax.broken_barh([b for b, rr in zip(bars, rows) if rr == robot], (robot - 0.4, 0.8),
-                           facecolors=color, edgecolors='white', linewidth=0.3)
-    batches = plan.extra.get('batches') or []
-    starts = sorted({min(timed[i][1] for i in batch) for batch in batches if batch})
+        for robot in range(sched.robots):
+            bars = [(start, length) for r, start, length, o in spans if r == robot and o == op]
+            if bars:
+                ax.broken_barh(bars, (robot - 0.4, 0.8), facecolors=color, edgecolors='white',
+                               linewidth=0.3)
+    starts = sorted({min(sched.timed[i].start for i in b) for b in sched.batches or () if b})
     if 1 < len(starts) <= 400:
-        ax.vlines(starts, -0.5, robots - 0.5, colors='#888888', linestyles='dashed',
+        ax.vlines(starts, -0.5, sched.robots - 0.5, colors='#888888', linestyles='dashed',
                   linewidth=0.4)
-    makespan = max((t + duration(s) for _, t, s in timed), default=0)
-    ax.set_xlim(0, max(makespan, 1))
-    ax.set_ylim(robots - 0.5, -0.5)
-    ax.set_yticks(range(robots))
-    ax.set_yticklabels([f'robot {r}' for r in range(robots)])
+    ax.set_xlim(0, max(sched.makespan, 1))
+    ax.set_ylim(sched.robots - 0.5, -0.5)
+    ax.set_yticks(range(sched.robots))
+    ax.set_yticklabels([f'robot {r}' for r in range(sched.robots)])
     ax.set_xlabel('time (one move, pickup or drop = 1)')
-    rules = plan.extra.get('rules', '?')
-    ax.set_title(f'{rules} rules, {robots} robots, makespan {makespan}'
-                 + (f', {len(batches)} batches' if batches else ''))
+    ghosts = ', ghosts' if sched.rules == DAG and not sched.collisions else ''
+    batches = f', {len(sched.batches)} batches' if sched.batches else ''
+    ax.set_title(f'{sched.rules} rules{ghosts}, {sched.robots} robots, makespan '
+                 f'{sched.makespan}{batches}')
     ax.legend(handles=[Patch(color=c, label=op) for op, c in OP_COLORS.items()],
               loc='lower right', fontsize=8)
 

@@ -337,6 +337,12 @@ def test_schedule_round_trips_through_the_plan_file(rules):
 def test_schedule_from_a_plain_plan_is_an_input_error():
     with pytest.raises(TermesInputError, match='no schedule'):
         schedule_from_plan(RAMP)
+    data = plan_to_dict(schedule_to_plan(RAMP, make_schedule(RAMP, 2)))
+    for bad in ([[0, 9]], [0, 1], [['0']]):
+        with pytest.raises(TermesInputError, match='batches'):
+            schedule_from_plan(plan_from_dict(dict(data, batches=bad)))
+    with pytest.raises(TermesInputError, match='collisions'):
+        schedule_from_plan(plan_from_dict(dict(data, collisions='yes')))
 
 
 def test_make_schedule_rejects_bad_arguments():

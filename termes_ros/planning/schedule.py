@@ -200,6 +200,12 @@ def schedule_from_plan(plan: Plan) -> Schedule:
             raise TermesInputError(f'step {step.id} has no integer "robot" and "start"')
         timed.append(Timed(step.id, vals[0], vals[1]))
     batches = plan.extra.get('batches')
+    n = len(plan.steps)
+    if batches is not None and (
+            not isinstance(batches, list)
+            or not all(isinstance(b, list) and all(isinstance(i, int) and not isinstance(i, bool)
+                                                   and 0 <= i < n for i in b) for b in batches)):
+        raise TermesInputError(f'the schedule\'s "batches" must be lists of step ids 0..{n - 1}')
     collisions = plan.extra.get('collisions', rules == DAG)
     if not isinstance(collisions, bool):
         raise TermesInputError('the schedule\'s "collisions" must be true or false')
