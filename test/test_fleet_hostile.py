@@ -120,6 +120,7 @@ class HostileFleet(RuleBasedStateMachine):
 
     @initialize(rules=st.sampled_from([PAPER, DAG]), robots=st.integers(1, 3))
     def load(self, rules: str, robots: int) -> None:
+        self.rules_robots = (rules, robots)
         assert self.coord.load_plan(PLAN, robots, rules).accepted
 
     # -- checking a bad request -----------------------------------------------------------
@@ -193,6 +194,23 @@ class HostileFleet(RuleBasedStateMachine):
             self.clients.pop(rid, None)
             self.dead.pop(rid, None)
             self.world.retire(rid)
+
+    @rule()
+    def coordinator_restarts(self) -> None:
+        """A new coordinator on the same journal; the planner sends the same plan again.
+
+        Live robots finish the step in hand (their reports go nowhere) and must register
+        again; every session of the old coordinator is now stale.
+        """
+        for rid, client in self.clients.items():
+            if client.step is not None:
+                perform(self.world, rid, client.step)
+            self.zombies.append((rid, copy.copy(client)))
+        self.clients = {}
+        self.coord = Coordinator(LEASE, clock=lambda: self.now, journal=self.journal)
+        rules, robots = self.rules_robots
+        assert self.coord.load_plan(PLAN, robots, rules).accepted
+        assert self.coord.load_plan(PLAN, robots, rules).reason == 'same plan, already loaded'
 
     # Good requests are drawn as often as two bad ones each, so builds get somewhere.
     claim_again = claim
