@@ -11,3 +11,8 @@ string last_refusal
 # Blocks dropped on the grid and picked up from it.
 uint32 blocks_dropped
 uint32 blocks_picked_up
+# Block accounting: taken from the reservoir - returned to it = blocks on the grid + blocks
+# carried by robots on the world + blocks held by retired (dead) robots.
+uint32 blocks_taken_from_reservoir
+uint32 blocks_returned_to_reservoir
+uint32 blocks_held_by_retired

@@ -224,14 +224,18 @@ class Coordinator:
 
     def _restore_claim(self, sid: int) -> None:
         """A journaled claim: its robot's session died with the old coordinator, so the step
-        is an orphan, reconciled with the world like that of a robot that lost its lease."""
+        is an orphan, reconciled with the world like that of a robot that lost its lease.
+
+        The robot may still be executing it (only the coordinator crashed), so the orphan is
+        dated one lease ahead: it is reconciled once the robot had a lease's time to finish.
+        """
         build = self._build
         if not 0 <= sid < len(build.state) or sid not in build.ready:
             return
         build.ready.remove(sid)
         heapq.heapify(build.ready)
         build.state[sid] = CLAIMED
-        build.orphans[sid] = self._clock()
+        build.orphans[sid] = self._clock() + self.lease_seconds
 
     def reset(self) -> Ack:
         """Forget the build (and the journal's record of it); robots keep their sessions."""
@@ -478,7 +482,8 @@ class Coordinator:
         ``heights()`` returns the world's current padded height matrix, or None when unknown.
         ``heights_as_of`` (on this object's clock) is when those heights were true; a step
         orphaned later than that is kept for a later call, so a block moved just before the
-        orphaning is not missed (None: the heights are current). Returns the dropped robots.
+        orphaning is not missed (None: the heights are current); an orphan dated in the future
+        waits until then. Returns the dropped robots.
         """
         now = self._clock()
         dropped = sorted(rid for rid, r in self._robots.items() if r.expires < now)
@@ -489,7 +494,7 @@ class Coordinator:
         build = self._build
         if build is not None and build.orphans:
             due = [sid for sid, since in sorted(build.orphans.items())
-                   if heights_as_of is None or since <= heights_as_of]
+                   if since <= (now if heights_as_of is None else heights_as_of)]
             world = heights() if due else None
             if world is not None:
                 for sid in due:

@@ -150,6 +150,7 @@ class AgentNode(Node):
         self._heartbeat = self.create_client(Heartbeat, common.HEARTBEAT_SERVICE,
                                              callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(1.0 / rate, lambda: self._publish(self.agent.state))
+        self._beat_future = None
         self.create_timer(1.0, self._beat, callback_group=MutuallyExclusiveCallbackGroup())
         self._stop = threading.Event()
         self._worker = threading.Thread(target=self._work, name=f'{self.robot_id}-work',
@@ -160,13 +161,20 @@ class AgentNode(Node):
         mode = self.agent.run(lambda: self._stop.is_set() or not rclpy.ok())
         self.get_logger().info(f'{self.robot_id} stopped: {mode}')
 
-    async def _beat(self) -> None:
-        """Renew the lease between requests (the coordinator renews it on every request too)."""
+    def _beat(self) -> None:
+        """Renew the lease between requests (the coordinator renews it on every request too).
+
+        One heartbeat in flight at most; one still unanswered at the next beat is dropped, so
+        a coordinator that died holding a request cannot stop the heartbeats for good.
+        """
+        if self._beat_future is not None and not self._beat_future.done():
+            self._heartbeat.remove_pending_request(self._beat_future)
+        self._beat_future = None
         session = self.agent.session
         if not session or not self._heartbeat.service_is_ready():
             return
-        await self._heartbeat.call_async(Heartbeat.Request(robot_id=self.robot_id,
-                                                           session=session))
+        self._beat_future = self._heartbeat.call_async(Heartbeat.Request(robot_id=self.robot_id,
+                                                                         session=session))
 
     def _publish(self, state: AgentState) -> None:
         msg = RobotState(robot_id=self.robot_id, mode=state.mode, detail=state.detail,

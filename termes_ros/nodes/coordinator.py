@@ -21,7 +21,8 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.task import Future
 from termes_msgs.msg import Plan as PlanMsg, PlanProgress, WorldState
-from termes_msgs.srv import ClaimStep, Heartbeat, RegisterRobot, ReportStep, ResetBuild
+from termes_msgs.srv import (ClaimStep, Heartbeat, RegisterRobot, ReportStep, ResetBuild,
+                             WorldAction)
 
 from termes_ros.fleet import coordinator as rules
 from termes_ros.fleet.journal import Journal
@@ -77,6 +78,8 @@ class CoordinatorNode(Node):
                                                    common.reliable(10))
         self.create_timer(1.0 / rate, self._publish_progress, callback_group=group)
         self.create_timer(0.1, self._tick, callback_group=group)
+        self._world_action = self.create_client(WorldAction, common.WORLD_ACTION_SERVICE,
+                                                callback_group=group)
 
     # -- plan and world ---------------------------------------------------------------
 
@@ -196,10 +199,20 @@ class CoordinatorNode(Node):
         dropped = self.core.expire_leases(self._world_heights)
         for rid in dropped:
             self.get_logger().warn(f'robot {rid} lost its lease')
+            self._retire(rid)
         if dropped or self._waiters:
             self._changed()
         elif self._dirty:
             self._publish_progress()
+
+    def _retire(self, robot_id: str) -> None:
+        """Ask the world to take a robot that lost its lease off the grid (fire and forget:
+        the world answers at once; a robot that was only slow then starts afresh)."""
+        if not self._world_action.service_is_ready():
+            self.get_logger().warn(f'world not reachable: robot {robot_id} stays on the grid')
+            return
+        self._world_action.call_async(WorldAction.Request(
+            robot_id=robot_id, action=WorldAction.Request.ACTION_RETIRE))
 
     def _publish_progress(self) -> None:
         p = self.core.progress()

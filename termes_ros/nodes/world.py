@@ -90,6 +90,8 @@ class WorldNode(Node):
             out = world.pick_up(req.robot_id, cell, req.reservoir)
         elif req.action == WorldAction.Request.ACTION_DROP:
             out = world.drop(req.robot_id, cell, req.reservoir)
+        elif req.action == WorldAction.Request.ACTION_RETIRE:
+            out = world.retire(req.robot_id)
         else:
             resp.accepted, resp.reason = False, f'unknown action {req.action}'
             return resp
@@ -120,7 +122,10 @@ class WorldNode(Node):
                          robots=[self._pose(rid, b) for rid, b in sorted(w.robots.items())],
                          actions_accepted=w.accepted, actions_refused=w.refused,
                          last_refusal=w.last_refusal, blocks_dropped=w.dropped,
-                         blocks_picked_up=w.picked_up)
+                         blocks_picked_up=w.picked_up,
+                         blocks_taken_from_reservoir=w.taken_from_reservoir,
+                         blocks_returned_to_reservoir=w.returned_to_reservoir,
+                         blocks_held_by_retired=w.held_by_retired)
         msg.header.stamp = stamp
         self._state_pub.publish(msg)
 
