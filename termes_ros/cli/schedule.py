@@ -13,7 +13,7 @@ import argparse
 from termes_ros.cli.plan import bounded_int
 from termes_ros.planning.plan import read_plan, write_plan
 from termes_ros.planning.schedule import PAPER, RULES, make_schedule, schedule_to_plan
-from termes_ros.planning.timing import replay
+from termes_ros.planning.timing import duration, replay
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -45,8 +45,10 @@ def run(args: argparse.Namespace) -> int:
     result = replay(plan, schedule.timed, schedule.robots, collisions=schedule.collisions)
     batches = f', {len(schedule.batches)} batches' if schedule.batches is not None else ''
     collisions = 'with collisions' if schedule.collisions else 'collisions ignored'
+    alone = sum(duration(s) for s in plan.steps)
+    gain = f', {alone / schedule.makespan:.2f}x one robot' if schedule.makespan else ''
     summary = (f'{len(plan.steps)} steps on {schedule.robots} robots ({schedule.rules} rules'
-               f'{batches}): makespan {schedule.makespan} time units')
+               f'{batches}): makespan {schedule.makespan} time units{gain}')
     if result.ok:
         print(f'valid ({collisions}): {summary}')
         return 0
