@@ -305,6 +305,10 @@ def ground_plan(kids: list[tuple[int, NodePlan]]) -> NodePlan:
     return NodePlan([0] * (waves + 1), [None] * (waves + 1), 0, [(c, 0) for c, _ in kids])
 
 
+MEMO_LIMIT = 200_000
+"""Memoised node solves kept by a TreeDP before it starts afresh (bounds memory)."""
+
+
 class TreeDP:
     """Node plans of a whole tree; a node's plan depends only on its children's plans.
 
@@ -325,6 +329,8 @@ class TreeDP:
             if p >= 0:
                 self.children[p].append(v)
         self.plans: list[NodePlan | None] = [None] * len(parent)
+        self.memo: dict[tuple, tuple[NodePlan, list]] = {}
+        self.interned: dict[tuple, tuple] = {}
         self.score = 0
         for v in reversed(RootedTree(self.parent, root).preorder):
             plan = self.plans[v] = self.solve(v)
@@ -332,18 +338,40 @@ class TreeDP:
                 self.score += plan.cost
 
     def solve(self, v: int) -> NodePlan | None:
-        """Plan of ``v`` from its children's current plans (not stored)."""
+        """Plan of ``v`` from its children's current plans (not stored).
+
+        Memoised on ``(v, cap, children and the identity of their demands)``; demands are
+        interned, so equal demands are one object and a re-solve with unchanged inputs (an
+        undone flip, a candidate whose subtree ends up as before) is a dictionary look-up. A
+        memo entry holds its children's demands, so their ids cannot be reused while it lives.
+        """
         plans = self.plans
         kids = [(c, plans[c]) for c in self.children[v] if plans[c] is not None]
         if v == self.ground:
             return ground_plan(kids)
-        if len(kids) == 1 and self.target[v] == 0:
-            plan = relay_plan(*kids[0])
-            if plan is not None:
-                return plan
         p = self.parent[v]
         cap = 1 if p < 0 or p == self.ground else self.cap
-        return solve_node(self.target[v], kids, cap)
+        kids.sort()
+        key = (v, cap, *[(c, id(k.req)) for c, k in kids])
+        hit = self.memo.get(key)
+        if hit is not None:
+            return hit[0]
+        plan = None
+        if len(kids) == 1 and self.target[v] == 0:
+            plan = relay_plan(*kids[0])
+        if plan is None:
+            plan = solve_node(self.target[v], kids, cap)
+        if plan is not None and (not kids or plan.req is not kids[0][1].req):
+            plan.req = self._intern(plan.req)
+        if len(self.memo) >= MEMO_LIMIT:
+            self.memo.clear()
+            self.interned.clear()
+        self.memo[key] = (plan, [k.req for _, k in kids])
+        return plan
+
+    def _intern(self, req: list) -> tuple:
+        t = tuple(req)
+        return self.interned.setdefault(t, t)
 
     def entries(self) -> list[int]:
         """The entry cells: the root, or the ground's children."""
