@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from termes_ros.planning.dag import dag_predecessors, lower_bound
+from termes_ros.cli.main import main
 from termes_ros.planning.errors import TermesInputError
-from termes_ros.planning.plan import Plan, Step, plan_from_dict, plan_to_dict
+from termes_ros.planning.plan import Plan, Step, plan_from_dict, plan_to_dict, write_plan
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.schedule import (
     make_schedule, paper_batch_end, paper_batches, paper_timing, plan_index, schedule_from_plan,
@@ -243,6 +244,16 @@ def test_the_paper_rules_can_break_physics_and_the_referee_says_so():
     assert 'cannot move to [0, 1] at height 2' in result.error
     dag = make_schedule(PAPER_TRAP, 2, 'dag')
     assert replay(PAPER_TRAP, dag.timed, 2).ok
+
+
+def test_schedule_exits_1_when_the_referee_rejects_the_schedule(tmp_path, capsys):
+    path = tmp_path / 'trap.json'
+    write_plan(PAPER_TRAP, path)
+    out = tmp_path / 'trap_paper.json'
+    assert main(['schedule', str(path), '--robots', '2', '-o', str(out)]) == 1
+    assert capsys.readouterr().out.startswith('invalid (collisions ignored)')
+    assert out.exists()
+    assert main(['schedule', str(path), '--robots', '2', '--rules', 'dag']) == 0
 
 
 # --- DAG rules -------------------------------------------------------------------------------

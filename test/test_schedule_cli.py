@@ -12,7 +12,6 @@ from termes_ros.planning.planner import make_plan
 from termes_ros.planning.schedule import schedule_from_plan
 from termes_ros.planning.structure import load_structure
 from termes_ros.planning.timing import replay
-from test_schedule import PAPER_TRAP
 
 
 @pytest.fixture
@@ -44,16 +43,6 @@ def test_schedule_bad_input_is_a_one_line_error(plan_file, tmp_path, capsys):
     assert main(['schedule', str(tmp_path / 'missing.json'), '--robots', '2']) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith('termes: error: cannot read plan')
-
-
-def test_schedule_exits_1_when_the_referee_rejects_the_schedule(tmp_path, capsys):
-    path = tmp_path / 'trap.json'
-    write_plan(PAPER_TRAP, path)
-    out = tmp_path / 'trap_paper.json'
-    assert main(['schedule', str(path), '--robots', '2', '-o', str(out)]) == 1
-    assert capsys.readouterr().out.startswith('invalid (collisions ignored)')
-    assert out.exists()
-    assert main(['schedule', str(path), '--robots', '2', '--rules', 'dag']) == 0
 
 
 def test_bench_table2_on_one_small_model(capsys):
