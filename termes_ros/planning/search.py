@@ -145,8 +145,11 @@ class TreeSearchState:
             delta += (0 if new is None else new.cost) - (0 if old is None else old.cost)
         pending = {v, px}
         while pending:
-            y = max(pending, key=depth.__getitem__)
-            pending.discard(y)
+            if len(pending) == 1:
+                y = pending.pop()
+            else:
+                y = max(pending, key=depth.__getitem__)
+                pending.discard(y)
             old = plans[y]
             new = plans[y] = dp.solve(y)
             log.append((y, old))
