@@ -1,6 +1,6 @@
 # termes_ros set-up, driven by stamp files so a second run with nothing changed does nothing.
 #
-#   make demo    set up, then plan the built-in castle
+#   make demo    set up, then build the built-in castle with 3 robots on a ROS 2 graph
 #   make test    set up, then run the whole pytest suite
 #   make lint    flake8 with the ROS settings in setup.cfg
 #   make colcon  build both packages the ROS way (build/, install/) against .venv
@@ -93,9 +93,9 @@ $(STAMP_PKG): $(STAMP_VENV) $(PKG_INPUTS)
 	$(VPY) -m pip install --quiet --no-input --no-deps --no-build-isolation --use-pep517 -e .
 	@touch $@
 
-# TODO(node suite): switch to `termes team castle --robots 3` once `termes team` exists.
+# A real ROS graph on localhost; ROS_DOMAIN_ID from the environment, if set, picks its domain.
 demo: setup
-	$(VENV)/bin/termes plan castle
+	$(VENV)/bin/termes team castle --robots 3 $(if $(ROS_DOMAIN_ID),--domain-id $(ROS_DOMAIN_ID))
 
 # pytest's exit code 5 (no test collected) fails here like any other failure.
 test: setup
