@@ -4,12 +4,10 @@ The agent node runs :meth:`Agent.run` in a worker thread with links to the coord
 services; tests run whole teams in one process with links straight onto a
 :class:`~termes_ros.fleet.coordinator.Coordinator` and a :class:`~termes_ros.fleet.world.World`.
 
-A step is executed as the seed describes it. ``add``: take a block at the reservoir, walk the
-path (entry .. the cell to act from), drop on the target, walk back, leave. ``remove``: walk the
-path, pick up from the target, walk back, leave, return the block to the reservoir. An empty
-path means acting on the entry cell from the ground. If an action is refused the step is
-reported failed (or done, when its block already moved) and the robot walks back to the
-reservoir; a robot that cannot get back stops (mode ``failed``).
+A step is executed as the seed describes it (:func:`termes_ros.fleet.driver.step_actions`),
+by the driver. If an action is refused the step is reported failed (or done, when its block
+already moved) and the robot walks back to the reservoir; a robot that cannot get back stops
+(mode ``failed``).
 """
 
 from __future__ import annotations
@@ -21,7 +19,7 @@ from typing import Callable, Optional, Protocol
 from termes_ros.fleet.coordinator import Ack, ASSIGNED, Claim, FINISHED, Registration
 from termes_ros.fleet.driver import RobotDriver
 from termes_ros.fleet.world import Outcome
-from termes_ros.planning.plan import ADD, Cell, Step
+from termes_ros.planning.plan import Cell, Step
 
 STARTING = 'starting'
 IDLE = 'idle'
@@ -164,32 +162,10 @@ class Agent:
         return None if outcome.accepted else outcome.reason
 
     def _perform(self, step: Step) -> tuple[Optional[str], bool]:
-        """Run the step's actions; (first refusal or None, whether the block moved)."""
-        d = self._driver
-        path = list(step.path)
-        back = path[-2::-1]
-        there = [lambda: d.move(path)] if path else []
-        home = ([lambda: d.move(back)] if back else []) + ([d.leave] if path else [])
-        if step.op == ADD:
-            before = [lambda: d.pick_up(None, reservoir=True)] + there
-            act = lambda: d.drop(step.cell)  # noqa: E731 - one action of the sequence
-            after = home
-        else:
-            before = there
-            act = lambda: d.pick_up(step.cell)  # noqa: E731
-            after = home + [lambda: d.drop(None, reservoir=True)]
-        for action in before:
-            err = self._track(action())
-            if err:
-                return err, False
-        err = self._track(act())
-        if err:
-            return err, False
-        for action in after:
-            err = self._track(action())
-            if err:
-                return err, True
-        return None, True
+        """Run the step on the driver; (first refusal or None, whether the block moved)."""
+        out = self._driver.run_step(step)
+        self._track(out.last)
+        return out.error, out.block_moved
 
     def _recover(self, step: Step) -> bool:
         """After a refusal: walk back along the step's path, leave, return any block. True if

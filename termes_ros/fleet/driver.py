@@ -9,26 +9,70 @@ An agent needs four physical actions from its robot, each blocking until done:
   cell (from the ground: the entry cell), or at the reservoir when ``reservoir`` is true.
 
 Each returns a :class:`~termes_ros.fleet.world.Outcome`; a refused action must leave the robot
-where it was. To drive real hardware, subclass :class:`RobotDriver` (docs/nodes.md).
+where it was. :meth:`RobotDriver.run_step` runs a whole step as that sequence
+(:func:`step_actions`). To drive real hardware, subclass :class:`RobotDriver` (docs/nodes.md).
 
 :class:`SimulatedDriver` waits the configured time per action (zero allowed) and asks the world
 (any :class:`WorldLink`, e.g. the world node's service) to perform it; the world's physics is the
-judge.
+judge. When every time is zero and the world can run whole steps, a step is one request.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 import time
-from typing import Callable, Optional, Protocol, Sequence
+from typing import Any, Callable, Optional, Protocol, Sequence
 
-from termes_ros.fleet.world import Outcome
-from termes_ros.planning.plan import Cell
+from termes_ros.fleet.world import Outcome, World
+from termes_ros.planning.plan import ADD, Cell, Step
 
 MOVE = 'move'
 LEAVE = 'leave'
 PICK_UP = 'pick_up'
 DROP = 'drop'
+
+
+Action = tuple[str, dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    """How a step went: the first refusal (None if none), whether its block moved, and the
+    last action's outcome (where the robot ended up)."""
+
+    error: Optional[str]
+    block_moved: bool
+    last: Outcome
+
+
+def step_actions(step: Step) -> tuple[list[Action], int]:
+    """The physical actions of ``step`` in order, and the index of the one that moves its block.
+
+    ``add``: take a block at the reservoir, walk the path, drop, walk back, leave. ``remove``:
+    walk the path, pick up, walk back, leave, return the block. An empty path means acting on
+    the entry cell from the ground.
+    """
+    path = list(step.path)
+    there = [(MOVE, {'path': path})] if path else []
+    back = path[-2::-1]
+    home = ([(MOVE, {'path': back})] if back else []) + ([(LEAVE, {})] if path else [])
+    if step.op == ADD:
+        before = [(PICK_UP, {'cell': None, 'reservoir': True})] + there
+        return before + [(DROP, {'cell': step.cell})] + home, len(before)
+    return (there + [(PICK_UP, {'cell': step.cell})] + home
+            + [(DROP, {'cell': None, 'reservoir': True})], len(there))
+
+
+def run_actions(step: Step, do: Callable[..., Outcome]) -> StepOutcome:
+    """Perform the step's actions with ``do(name, **arguments)``, stopping at the first refusal."""
+    actions, block = step_actions(step)
+    out = None
+    for i, (name, kwargs) in enumerate(actions):
+        out = do(name, **kwargs)
+        if not out.accepted:
+            return StepOutcome(out.reason, i > block, out)
+    return StepOutcome(None, True, out)
 
 
 class WorldLink(Protocol):
@@ -58,6 +102,10 @@ class RobotDriver(ABC):
     def drop(self, cell: Optional[Cell], reservoir: bool = False) -> Outcome:
         """Put the carried block on ``cell`` (or into the reservoir)."""
 
+    def run_step(self, step: Step) -> StepOutcome:
+        """Execute a whole step: its actions (:func:`step_actions`) one after the other."""
+        return run_actions(step, lambda name, **kwargs: getattr(self, name)(**kwargs))
+
     def close(self) -> None:
         """Release the hardware (nothing to do by default)."""
 
@@ -66,12 +114,21 @@ class SimulatedDriver(RobotDriver):
     """A robot that takes ``move_seconds`` per cell and ``pickup/drop_seconds`` per block."""
 
     def __init__(self, world: WorldLink, move_seconds: float = 0.0, pickup_seconds: float = 0.0,
-                 drop_seconds: float = 0.0, sleep: Callable[[float], None] = time.sleep) -> None:
+                 drop_seconds: float = 0.0, sleep: Callable[[float], None] = time.sleep,
+                 world_step: Optional[Callable[[Step], StepOutcome]] = None) -> None:
         self._world = world
         self._move = move_seconds
         self._pickup = pickup_seconds
         self._drop = drop_seconds
         self._sleep = sleep
+        instant = move_seconds == pickup_seconds == drop_seconds == 0
+        self._world_step = world_step if instant else None
+
+    def run_step(self, step: Step) -> StepOutcome:
+        """One request for the whole step when actions take no time, else action by action."""
+        if self._world_step is not None:
+            return self._world_step(step)
+        return super().run_step(step)
 
     def _wait(self, seconds: float) -> None:
         if seconds > 0:
@@ -98,7 +155,7 @@ class SimulatedDriver(RobotDriver):
         return self._world(DROP, cell=cell, reservoir=reservoir)
 
 
-def local_world_link(world, robot_id: str) -> WorldLink:
+def local_world_link(world: World, robot_id: str) -> WorldLink:
     """A WorldLink straight onto an in-process :class:`~termes_ros.fleet.world.World`."""
     def act(action: str, path: Sequence[Cell] = (), cell: Optional[Cell] = None,
             reservoir: bool = False) -> Outcome:
@@ -110,3 +167,8 @@ def local_world_link(world, robot_id: str) -> WorldLink:
             return world.pick_up(robot_id, cell, reservoir)
         return world.drop(robot_id, cell, reservoir)
     return act
+
+
+def perform_step(world: World, robot_id: str, step: Step) -> StepOutcome:
+    """Run a whole step on an in-process world (what the world node does for zero-time robots)."""
+    return run_actions(step, local_world_link(world, robot_id))

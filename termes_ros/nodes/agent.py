@@ -23,16 +23,17 @@ from builtin_interfaces.msg import Time
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from termes_msgs.msg import RobotState
-from termes_msgs.srv import ClaimStep, Heartbeat, RegisterRobot, ReportStep, WorldAction
+from termes_msgs.srv import (ClaimStep, ExecuteStep, Heartbeat, RegisterRobot, ReportStep,
+                             WorldAction)
 
 from termes_ros.fleet import coordinator as rules
 from termes_ros.fleet.agent import Agent, AgentState
-from termes_ros.fleet.driver import LEAVE, MOVE, PICK_UP, SimulatedDriver
+from termes_ros.fleet.driver import LEAVE, MOVE, PICK_UP, SimulatedDriver, StepOutcome
 from termes_ros.fleet.world import Outcome
 from termes_ros.nodes import common
-from termes_ros.nodes.convert import cell_msg, cell_of, step_of
+from termes_ros.nodes.convert import cell_msg, cell_of, step_msg, step_of
 from termes_ros.planning.errors import TermesInputError
-from termes_ros.planning.plan import Cell
+from termes_ros.planning.plan import Cell, Step
 
 _STATUS = {ClaimStep.Response.STATUS_ASSIGNED: rules.ASSIGNED,
            ClaimStep.Response.STATUS_WAIT: rules.WAIT,
@@ -57,6 +58,8 @@ class _Services:
                                            callback_group=group)
         self.claim = node.create_client(ClaimStep, common.CLAIM_SERVICE, callback_group=group)
         self.report = node.create_client(ReportStep, common.REPORT_SERVICE, callback_group=group)
+        self.world_step = node.create_client(ExecuteStep, common.WORLD_STEP_SERVICE,
+                                             callback_group=group)
         self.world = node.create_client(WorldAction, common.WORLD_ACTION_SERVICE,
                                         callback_group=group)
 
@@ -122,6 +125,26 @@ class RosWorldLink:
                        r.height, r.carrying_block)
 
 
+class RosWorldStep:
+    """A whole zero-time step in one request to the world node (see ExecuteStep.srv)."""
+
+    def __init__(self, services: _Services, robot_id: str) -> None:
+        self._s = services
+        self._id = robot_id
+        self._request = 0
+
+    def __call__(self, step: Step) -> StepOutcome:
+        self._request += 1
+        r = self._s.call(self._s.world_step, ExecuteStep.Request(
+            robot_id=self._id, request_id=self._request, step=step_msg(step)))
+        if r is None:
+            return StepOutcome('world not answering', False, Outcome(False, '', None, 0, False))
+        return StepOutcome(r.reason if not r.accepted else None, r.block_moved,
+                           Outcome(r.accepted, r.reason,
+                                   cell_of(r.position) if r.on_grid else None, r.height,
+                                   r.carrying_block))
+
+
 class AgentNode(Node):
     """One robot's agent; the work loop starts in a worker thread once the node is up."""
 
@@ -145,7 +168,7 @@ class AgentNode(Node):
         self._lock = threading.Lock()
         self.agent = Agent(RosCoordinatorLink(services, self.robot_id),
                            SimulatedDriver(RosWorldLink(services, self.robot_id), move, pickup,
-                                           drop),
+                                           drop, world_step=RosWorldStep(services, self.robot_id)),
                            self._publish, claim_wait=claim_wait)
         self._heartbeat = self.create_client(Heartbeat, common.HEARTBEAT_SERVICE,
                                              callback_group=MutuallyExclusiveCallbackGroup())

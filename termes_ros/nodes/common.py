@@ -29,6 +29,7 @@ CLAIM_SERVICE = '/termes/coordinator/claim'
 REPORT_SERVICE = '/termes/coordinator/report'
 RESET_SERVICE = '/termes/coordinator/reset'
 WORLD_ACTION_SERVICE = '/termes/world/action'
+WORLD_STEP_SERVICE = '/termes/world/step'
 
 ROBOT_STATE_DEPTH = 1000
 """History kept per robot state topic, so an observer that starts late or lags misses nothing."""

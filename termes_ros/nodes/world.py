@@ -19,12 +19,13 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
 from termes_msgs.msg import Plan as PlanMsg, RobotPose, WorldState
-from termes_msgs.srv import WorldAction
+from termes_msgs.srv import ExecuteStep, WorldAction
 from visualization_msgs.msg import Marker, MarkerArray
 
-from termes_ros.fleet.world import World
+from termes_ros.fleet.driver import perform_step
+from termes_ros.fleet.world import Outcome, World
 from termes_ros.nodes import common
-from termes_ros.nodes.convert import cell_msg, cell_of, height_map, matrix_of
+from termes_ros.nodes.convert import cell_msg, cell_of, height_map, matrix_of, step_of
 
 _STRUCTURE = ColorRGBA(r=0.55, g=0.55, b=0.6, a=1.0)
 _RAMP = ColorRGBA(r=0.95, g=0.6, b=0.15, a=1.0)
@@ -52,6 +53,8 @@ class WorldNode(Node):
         group = MutuallyExclusiveCallbackGroup()
         self.create_subscription(PlanMsg, common.PLAN_TOPIC, self._on_plan, common.latched(1),
                                  callback_group=group)
+        self.create_service(ExecuteStep, common.WORLD_STEP_SERVICE, self._on_step,
+                            callback_group=group)
         self.create_service(WorldAction, common.WORLD_ACTION_SERVICE, self._on_action,
                             callback_group=group)
         self._state_pub = self.create_publisher(WorldState, common.WORLD_STATE_TOPIC,
@@ -74,6 +77,28 @@ class WorldNode(Node):
         self._dirty = True
         self.get_logger().info(f'world of {msg.target.rows}x{msg.target.cols} cells for plan '
                                f'{msg.plan_id}')
+
+    def _on_step(self, req: ExecuteStep.Request, resp: ExecuteStep.Response):
+        """All the actions of one step at once (robots whose actions take no time)."""
+        resp.request_id = req.request_id
+        if self.world is None:
+            resp.accepted, resp.reason = False, 'no plan yet: the world has no grid'
+            return resp
+        out = perform_step(self.world, req.robot_id, step_of(req.step))
+        if out.error:
+            self.get_logger().warn(f'refused {req.robot_id} in step {req.step.id}: {out.error}')
+        resp.accepted, resp.reason, resp.block_moved = not out.error, out.error or '', \
+            out.block_moved
+        self._fill_position(resp, out.last)
+        self._dirty = True
+        return resp
+
+    @staticmethod
+    def _fill_position(resp, out: Outcome) -> None:
+        resp.on_grid = out.cell is not None
+        if out.cell is not None:
+            resp.position = cell_msg(out.cell)
+        resp.height, resp.carrying_block = out.height, out.carrying
 
     def _on_action(self, req: WorldAction.Request, resp: WorldAction.Response):
         resp.request_id = req.request_id
@@ -98,10 +123,7 @@ class WorldNode(Node):
         if not out.accepted:
             self.get_logger().warn(f'refused {req.robot_id}: {out.reason}')
         resp.accepted, resp.reason = out.accepted, out.reason
-        resp.on_grid = out.cell is not None
-        if out.cell is not None:
-            resp.position = cell_msg(out.cell)
-        resp.height, resp.carrying_block = out.height, out.carrying
+        self._fill_position(resp, out)
         self._dirty = True
         return resp
 
