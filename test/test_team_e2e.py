@@ -1,0 +1,49 @@
+"""End to end: ``termes team`` starts real processes on localhost DDS and builds structures.
+
+Each run is checked by the team observer (from the robots' own published states, against the
+planner's batches and the plan's dependencies) and by the world's final heights and refusals.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from termes_ros.cli.team import run_team, TeamOptions
+from termes_ros.planning.planner import make_plan
+from termes_ros.planning.structure import load_structure, random_structure, save_structure
+
+
+def _build(ros_env, structure: str, robots: int, rules: str, tmp_path):
+    opts = TeamOptions(structure, robots=robots, rules=rules,
+                       domain_id=int(ros_env['ROS_DOMAIN_ID']), timeout=240.0,
+                       log_dir=str(tmp_path / 'logs'))
+    summary = run_team(opts)
+    assert summary.error == ''
+    assert summary.steps_total > 0
+    assert summary.steps_done == summary.steps_total
+    assert summary.heights_match_target
+    assert summary.refused_actions == 0
+    assert summary.count_problems == []
+    assert summary.rule_violations == []
+    assert summary.steps_executed == summary.steps_total
+    assert summary.ok
+    return summary
+
+
+def test_three_robots_build_the_castle_under_paper_rules(ros_env, tmp_path):
+    summary = _build(ros_env, 'castle', 3, 'paper', tmp_path)
+    assert summary.batches < summary.steps_total
+
+
+def test_three_robots_build_a_random_15x15_under_dag_rules(ros_env, tmp_path):
+    path = tmp_path / 'random15.txt'
+    save_structure(random_structure(15, 15, 4, 0.5, np.random.default_rng(7)), path)
+    _build(ros_env, str(path), 3, 'dag', tmp_path)
+
+
+@pytest.mark.parametrize('rules', ['paper', 'dag'])
+def test_one_robot_executes_the_sequential_plan(ros_env, tmp_path, rules):
+    summary = _build(ros_env, 'castle', 1, rules, tmp_path)
+    plan = make_plan(load_structure('castle'))
+    assert summary.executed_order == [s.id for s in plan.steps]
