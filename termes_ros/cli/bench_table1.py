@@ -41,6 +41,7 @@ def run_one(task: tuple) -> dict:
             t = result.tree
             step = max(1, len(result.history) // HISTORY_POINTS)
             row.update(flips=result.flips, seconds=round(result.seconds, 3),
+                       final_steps=result.final_score,
                        history=result.history[::step] + [result.best_score],
                        history_step=step, entries=0)
         plan = plan_on_tree(ws, t)
@@ -94,25 +95,28 @@ def run(args: argparse.Namespace) -> int:
     print(f'{args.instances} instances, {args.flips} flips, cycle filter {args.cycle_filter}, '
           f'entries {args.entries}, seed {args.seed}')
     print(f'{"%empty":>6} {"tree":>5} {"0 flips":>18} {"published":>18} '
-          f'{f"{args.flips} flips":>18} {"published 10000":>18} {"flips/s":>8}')
+          f'{f"{args.flips} flips, best":>18} {"final tree":>10} {"published 10000":>18} '
+          f'{"flips/s":>8}')
     summary = []
     for p_empty in EMPTY:
         for kind in SEED_TREES:
             runs = [r for r in rows if r['p_empty'] == p_empty and r['tree'] == kind]
             seed_mean, seed_std = mean_std([r['seed_steps'] for r in runs])
             mean, std = mean_std([r['search_steps'] for r in runs])
+            final_mean, final_std = mean_std([r['final_steps'] for r in runs])
             rate = sum(r['flips'] for r in runs) / max(sum(r['seconds'] for r in runs), 1e-9)
             (pub0, pub0_std), (pub, pub_std) = PUBLISHED[p_empty, kind]
             print(f'{p_empty * 100:>5.0f}% {kind:>5} {seed_mean:>9.2f} ({seed_std:>6.2f}) '
                   f'{pub0:>9.2f} ({pub0_std:>6.2f}) {mean:>9.2f} ({std:>6.2f}) '
-                  f'{pub:>9.2f} ({pub_std:>6.2f}) {rate:>8.1f}')
+                  f'{final_mean:>10.2f} {pub:>9.2f} ({pub_std:>6.2f}) {rate:>8.1f}')
             summary.append({'p_empty': p_empty, 'tree': kind, 'flips': args.flips,
+                            'final_tree_mean': final_mean, 'final_tree_std': final_std,
                             'seed_mean': seed_mean, 'seed_std': seed_std, 'search_mean': mean,
                             'search_std': std, 'published_seed': [pub0, pub0_std],
                             'published_10000': [pub, pub_std], 'flips_per_second': rate,
                             'mean_entries': mean_std([r['entries'] for r in runs])[0]})
-    fields = ['p_empty', 'tree', 'instance', 'blocks', 'seed_steps', 'search_steps', 'flips',
-              'seconds', 'entries']
+    fields = ['p_empty', 'tree', 'instance', 'blocks', 'seed_steps', 'search_steps',
+              'final_steps', 'flips', 'seconds', 'entries']
     with open(out / 'table1.csv', 'w', newline='') as f:
         writer = csv.DictWriter(f, fieldnames=fields, extrasaction='ignore')
         writer.writeheader()
