@@ -1,14 +1,17 @@
 """Local search on trees: incremental scores equal full re-computation; plans stay legal."""
 
+import io
 import random
 
 import numpy as np
 import pytest
 
+from termes_ros.cli.main import main
 from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.plan import read_plan
 from termes_ros.planning.markers import TreeDP
 from termes_ros.planning.planner import make_plan, plan_on_tree
-from termes_ros.planning.search import TreeSearchState, local_search
+from termes_ros.planning.search import ProgressBar, TreeSearchState, local_search
 from termes_ros.planning.simulate import simulate
 from termes_ros.planning.structure import random_structure
 from termes_ros.planning.trees import build_tree
@@ -93,3 +96,31 @@ def test_make_plan_search_improves_rbr():
     assert simulate(searched).ok
     assert searched.score < base.score
     assert searched.extra['search']['flips'] == 100
+
+
+def test_plan_cli_search_options(tmp_path, capsys):
+    out_file = tmp_path / 'castle.json'
+    code = main(['plan', 'castle', '--tree', 'rbr', '--search-flips', '30', '--entries',
+                 'border', '--cycle-filter', '12', '-o', str(out_file)])
+    out, err = capsys.readouterr()
+    assert code == 0 and err == ''  # no progress bar when stderr is not a terminal
+    plan = read_plan(out_file)
+    assert simulate(plan).ok
+    assert plan.extra['search']['flips'] == 30 and plan.extra['search']['entries'] == 'border'
+    assert main(['plan', 'castle', '--search-flips', '5', '--cycle-filter', '3']) == 2
+    assert 'cycle filter' in capsys.readouterr().err
+
+
+def test_progress_bar_draws_only_on_a_terminal():
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty, pipe = Tty(), io.StringIO()
+    for stream in (tty, pipe):
+        bar = ProgressBar(4, stream=stream, width=4)
+        for flips in range(1, 5):
+            bar(flips, 100 - flips, 90)
+    assert pipe.getvalue() == ''
+    last = tty.getvalue().rsplit('\r', 1)[1]
+    assert last.startswith('[####] 4/4 flips, score 96, best 90, ') and last.endswith('flips/s\n')
