@@ -305,7 +305,7 @@ def ground_plan(kids: list[tuple[int, NodePlan]]) -> NodePlan:
     return NodePlan([0] * (waves + 1), [None] * (waves + 1), 0, [(c, 0) for c, _ in kids])
 
 
-MEMO_LIMIT = 200_000
+MEMO_LIMIT = 100_000
 """Memoised node solves kept by a TreeDP before it starts afresh (bounds memory)."""
 
 
