@@ -236,6 +236,11 @@ class ProgressBar:
         if not self._tty and now - self._last < 5.0 and p.state != STATE_FINISHED:
             return
         self._last = now
+        if not p.steps_total:
+            line = p.state.replace('_', ' ') + (f': {p.detail}' if p.detail else '')
+            self._stream.write(('\r' + line) if self._tty else line + '\n')
+            self._stream.flush()
+            return
         filled = int(self._width * p.percent_done / 100)
         eta = f'{p.eta_seconds:.1f}s' if p.eta_seconds >= 0 else '?'
         line = (f'[{"#" * filled}{"." * (self._width - filled)}] {p.percent_done:5.1f}% '

@@ -16,7 +16,7 @@ waits on a group it holds.
 from __future__ import annotations
 
 import threading
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -28,7 +28,8 @@ from termes_msgs.srv import (ClaimStep, ExecuteStep, Heartbeat, RegisterRobot, R
 
 from termes_ros.fleet import coordinator as rules
 from termes_ros.fleet.agent import Agent, AgentState
-from termes_ros.fleet.driver import LEAVE, MOVE, PICK_UP, SimulatedDriver, StepOutcome
+from termes_ros.fleet.driver import (LEAVE, MOVE, PICK_UP, RobotDriver, SimulatedDriver,
+                                     StepOutcome)
 from termes_ros.fleet.world import Outcome
 from termes_ros.nodes import common
 from termes_ros.nodes.convert import cell_msg, cell_of, step_msg, step_of
@@ -145,6 +146,20 @@ class RosWorldStep:
                                    r.carrying_block))
 
 
+def simulated_driver(node: Node, services: _Services) -> RobotDriver:
+    """The default driver: actions take the configured time and the world node performs them."""
+    move = common.declare(node, 'move_seconds', 0.0, 'simulated time per move, s')
+    pickup = common.declare(node, 'pickup_seconds', 0.0, 'simulated time per pickup, s')
+    drop = common.declare(node, 'drop_seconds', 0.0, 'simulated time per drop, s')
+    robot_id = node.robot_id
+    return SimulatedDriver(RosWorldLink(services, robot_id), move, pickup, drop,
+                           world_step=RosWorldStep(services, robot_id))
+
+
+DRIVERS: dict[str, Callable[[Node, _Services], RobotDriver]] = {'simulated': simulated_driver}
+"""Driver factories by ``driver`` parameter value; add yours here (docs/nodes.md)."""
+
+
 class AgentNode(Node):
     """One robot's agent; the work loop starts in a worker thread once the node is up."""
 
@@ -152,24 +167,22 @@ class AgentNode(Node):
         super().__init__('agent')
         default_id = self.get_namespace().strip('/').replace('/', '_') or 'robot1'
         self.robot_id = common.declare(self, 'robot_id', default_id, 'id of this robot')
-        driver = common.declare(self, 'driver', 'simulated', 'robot driver: simulated')
-        move = common.declare(self, 'move_seconds', 0.0, 'simulated time per move, s')
-        pickup = common.declare(self, 'pickup_seconds', 0.0, 'simulated time per pickup, s')
-        drop = common.declare(self, 'drop_seconds', 0.0, 'simulated time per drop, s')
+        driver = common.declare(self, 'driver', 'simulated',
+                                f'robot driver: {", ".join(sorted(DRIVERS))}')
         claim_wait = common.declare(self, 'claim_wait', 1.0,
                                     'longest time the coordinator may hold a claim, s')
         timeout = common.declare(self, 'service_timeout', 5.0, 'service answer timeout, s')
         rate = common.declare(self, 'state_rate', 1.0, 'steady state publishing rate, Hz')
-        if driver != 'simulated':
-            raise TermesInputError(f'unknown driver {driver!r} (available: simulated)')
+        if driver not in DRIVERS:
+            raise TermesInputError(f'unknown driver {driver!r} (available: '
+                                   f'{", ".join(sorted(DRIVERS))})')
         services = _Services(self, timeout)
         self._state_pub = self.create_publisher(RobotState, common.ROBOT_STATE_TOPIC,
                                                 common.latched(common.ROBOT_STATE_DEPTH))
         self._lock = threading.Lock()
         self.agent = Agent(RosCoordinatorLink(services, self.robot_id),
-                           SimulatedDriver(RosWorldLink(services, self.robot_id), move, pickup,
-                                           drop, world_step=RosWorldStep(services, self.robot_id)),
-                           self._publish, claim_wait=claim_wait)
+                           DRIVERS[driver](self, services), self._publish,
+                           claim_wait=claim_wait)
         self._heartbeat = self.create_client(Heartbeat, common.HEARTBEAT_SERVICE,
                                              callback_group=MutuallyExclusiveCallbackGroup())
         self.create_timer(1.0 / rate, lambda: self._publish(self.agent.state))
