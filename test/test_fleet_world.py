@@ -1,0 +1,101 @@
+"""The world (ROS-free): physical actions by the simulator's physics; whole steps; agents."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from termes_ros.fleet.agent import Agent, FAILED, LocalCoordinatorLink
+from termes_ros.fleet.coordinator import Coordinator, DAG, PAPER
+from termes_ros.fleet.driver import local_world_link, perform_step, SimulatedDriver, step_actions
+from termes_ros.fleet.world import World
+from termes_ros.planning.plan import Step
+from termes_ros.planning.planner import make_plan
+from termes_ros.planning.structure import load_structure
+
+CASTLE = make_plan(load_structure('castle'))
+
+
+def _world(plan=CASTLE) -> World:
+    return World(*plan.shape, plan.entries)
+
+
+def test_every_plan_step_is_accepted_in_order():
+    world = _world()
+    for step in CASTLE.steps:
+        assert perform_step(world, 'r1', step).error is None
+    assert world.heights.tolist() == CASTLE.target
+    assert world.refused == 0
+    assert world.dropped - world.picked_up == CASTLE.blocks
+
+
+def test_illegal_actions_are_refused_and_change_nothing():
+    world = _world()
+    entry = CASTLE.entries[0]
+    far = (CASTLE.shape[0] - 1, CASTLE.shape[1] - 1)
+    answers = [
+        world.move('r1', [far]),
+        world.move('r1', [(-1, 0)]),
+        world.move('r1', []),
+        world.leave('r1'),
+        world.drop('r1', entry),
+        world.pick_up('r1', entry),
+        world.drop('r1', None, reservoir=True),
+    ]
+    for out in answers:
+        assert not out.accepted and out.reason
+        assert out.cell is None and not out.carrying
+    assert world.refused == len(answers) and world.accepted == 0
+    assert not world.heights.any()
+
+
+def test_a_step_that_cannot_be_done_stops_at_the_refused_action():
+    world = _world()
+    removal = next(s for s in CASTLE.steps if s.op == 'remove')
+    out = perform_step(world, 'r1', removal)
+    assert out.error and not out.block_moved
+    assert not world.heights.any() and world.refused == 1
+
+
+@pytest.mark.parametrize('op', ['add', 'remove'])
+def test_step_actions_move_the_block_once(op):
+    step = Step(0, 1 if op == 'add' else 2, op, (0, 2), ((0, 0), (0, 1)))
+    actions, block = step_actions(step)
+    names = [name for name, _ in actions]
+    assert names.count('drop') + names.count('pick_up') == 2
+    assert actions[block][1].get('cell') == (0, 2)
+    assert actions[-1][0] == ('leave' if op == 'add' else 'drop')
+
+
+@pytest.mark.parametrize('rules', [PAPER, DAG])
+def test_a_team_of_agents_builds_in_process(rules):
+    coord = Coordinator()
+    coord.load_plan(CASTLE, 3, rules)
+    world = _world()
+    states = []
+    agents = [Agent(LocalCoordinatorLink(coord, f'r{i}'),
+                    SimulatedDriver(local_world_link(world, f'r{i}')), states.append,
+                    sleep=lambda s: None) for i in range(3)]
+    for _ in range(10 * len(CASTLE.steps)):
+        if coord.finished:
+            break
+        for agent in agents:
+            agent.work_once()
+    assert coord.finished and world.refused == 0
+    assert world.heights.tolist() == CASTLE.target
+    finished = [s.last_step_id for s in states if s.mode == 'idle' and s.last_step_id >= 0]
+    assert sorted(set(finished)) == list(range(len(CASTLE.steps)))
+
+
+def test_an_agent_whose_step_is_refused_reports_it_and_goes_home():
+    coord = Coordinator()
+    coord.load_plan(CASTLE, 1, PAPER)
+    world = _world()
+    world.heights[CASTLE.steps[0].cell] = 5
+    driver = SimulatedDriver(local_world_link(world, 'r1'))
+    agent = Agent(LocalCoordinatorLink(coord, 'r1'), driver, lambda s: None, sleep=lambda s: None)
+    agent.work_once()
+    assert world.refused >= 1
+    assert agent.state.mode != FAILED and agent.state.cell is None and not agent.state.carrying
+    assert coord.progress().steps_done == 0
+    assert np.count_nonzero(world.heights) == 1
