@@ -163,8 +163,8 @@ DRIVERS: dict[str, Callable[[Node, _Services], RobotDriver]] = {'simulated': sim
 class AgentNode(Node):
     """One robot's agent; the work loop starts in a worker thread once the node is up."""
 
-    def __init__(self) -> None:
-        super().__init__('agent')
+    def __init__(self, **kwargs) -> None:
+        super().__init__('agent', **kwargs)
         default_id = self.get_namespace().strip('/').replace('/', '_') or 'robot1'
         self.robot_id = common.declare(self, 'robot_id', default_id, 'id of this robot')
         driver = common.declare(self, 'driver', 'simulated',

@@ -40,8 +40,8 @@ _STATUS = {rules.ASSIGNED: ClaimStep.Response.STATUS_ASSIGNED,
 class CoordinatorNode(Node):
     """Serves the coordinator's rules over ROS."""
 
-    def __init__(self) -> None:
-        super().__init__('coordinator')
+    def __init__(self, **kwargs) -> None:
+        super().__init__('coordinator', **kwargs)
         lease = common.declare(self, 'lease_seconds', 3.0,
                                'seconds a robot lease lasts without heartbeat, claim or report')
         journal = common.declare(self, 'journal', '',

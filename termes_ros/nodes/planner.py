@@ -27,8 +27,8 @@ from termes_ros.planning.structure import load_structure
 class PlannerNode(Node):
     """Plans in the constructor (TermesInputError on bad parameters), then publishes."""
 
-    def __init__(self) -> None:
-        super().__init__('planner')
+    def __init__(self, **kwargs) -> None:
+        super().__init__('planner', **kwargs)
         structure = common.declare(self, 'structure', 'castle',
                                    'structure file (.txt .csv .json .yaml .npy) or built-in name')
         tree = common.declare(self, 'tree', 'mst', 'spanning tree: mst, rbr, rmst, bfs, random')

@@ -36,8 +36,8 @@ _CARRYING = ColorRGBA(r=0.1, g=0.8, b=0.3, a=1.0)
 class WorldNode(Node):
     """Serves physical actions and publishes the world."""
 
-    def __init__(self) -> None:
-        super().__init__('world')
+    def __init__(self, **kwargs) -> None:
+        super().__init__('world', **kwargs)
         rate = common.declare(self, 'publish_rate', 20.0,
                               'highest rate of world state and marker messages, Hz')
         self._size = common.declare(self, 'block_size', 1.0, 'edge of a block in RViz, metres')

@@ -1,0 +1,101 @@
+"""The nodes in one process over real DDS: latched plan and batches, services with reasons."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from termes_msgs.srv import ClaimStep, ExecuteStep, RegisterRobot, ReportStep, WorldAction
+
+from termes_ros.nodes import common
+from termes_ros.nodes.convert import cell_msg, step_msg, step_of
+from termes_ros.nodes.coordinator import CoordinatorNode
+from termes_ros.nodes.observer import TeamObserver
+from termes_ros.nodes.planner import PlannerNode
+from termes_ros.nodes.world import WorldNode
+from termes_ros.planning.plan import plan_id
+from termes_ros.planning.schedule import paper_batches
+
+
+@pytest.fixture
+def graph(ros_env):
+    """A context with planner (castle, 2 robots), coordinator and world spinning in a thread."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    nodes = [PlannerNode(context=context, parameter_overrides=[
+        Parameter('structure', value='castle'), Parameter('robots', value=2)]),
+        CoordinatorNode(context=context), WorldNode(context=context)]
+    for node in nodes:
+        executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    yield context, executor
+    executor.shutdown()
+    for node in nodes:
+        node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    thread.join(timeout=5)
+
+
+def _wait(condition, seconds=15.0):
+    deadline = time.monotonic() + seconds
+    while not condition():
+        assert time.monotonic() < deadline, 'timed out'
+        time.sleep(0.05)
+
+
+def test_a_late_joiner_gets_the_plan_and_every_batch(graph):
+    context, executor = graph
+    time.sleep(1.0)
+    observer = TeamObserver(['robot1'], context=context)
+    executor.add_node(observer)
+    _wait(lambda: observer.plan is not None and observer.batches_complete)
+    assert plan_id(observer.plan) == observer.plan_msg.plan_id
+    assert observer.batch_count == len(paper_batches(observer.plan, 2))
+    assert observer.plan_msg.stats.steps == len(observer.plan.steps)
+
+
+def test_services_answer_with_ids_and_reasons(graph):
+    context, executor = graph
+    client = rclpy.create_node('test_client', context=context)
+    executor.add_node(client)
+
+    def call(srv, name, **fields):
+        c = client.create_client(srv, name)
+        assert c.wait_for_service(timeout_sec=10)
+        return c.call(srv.Request(**fields), timeout_sec=10)
+
+    ghost = call(ClaimStep, common.CLAIM_SERVICE, robot_id='ghost', session='x', request_id=1)
+    assert not ghost.accepted and 'unknown robot' in ghost.reason
+    reg = call(RegisterRobot, common.REGISTER_SERVICE, robot_id='r1')
+    assert reg.accepted and reg.session and reg.lease_seconds > 0
+    _wait(lambda: call(ClaimStep, common.CLAIM_SERVICE, robot_id='r1', session=reg.session,
+                       request_id=time.monotonic_ns(), wait_seconds=0.5).status
+          == ClaimStep.Response.STATUS_ASSIGNED)
+    claim = call(ClaimStep, common.CLAIM_SERVICE, robot_id='r1', session=reg.session,
+                 request_id=time.monotonic_ns())
+    assert claim.accepted and claim.plan_id and claim.status == ClaimStep.Response.STATUS_ASSIGNED
+    wrong = call(ReportStep, common.REPORT_SERVICE, robot_id='r1', session=reg.session,
+                 request_id=time.monotonic_ns(), step_id=claim.step.id + 1,
+                 outcome=ReportStep.Request.OUTCOME_DONE)
+    assert not wrong.accepted and 'claimed by' in wrong.reason
+    far = call(WorldAction, common.WORLD_ACTION_SERVICE, robot_id='r1', request_id=7,
+               action=WorldAction.Request.ACTION_MOVE, path=[cell_msg((99, 99))])
+    assert not far.accepted and 'outside the grid' in far.reason and far.request_id == 7
+    done = call(ExecuteStep, common.WORLD_STEP_SERVICE, robot_id='r1', request_id=8,
+                step=step_msg(step_of(claim.step)))
+    assert done.accepted and done.block_moved and not done.on_grid
+    report = call(ReportStep, common.REPORT_SERVICE, robot_id='r1', session=reg.session,
+                  request_id=time.monotonic_ns(), step_id=claim.step.id,
+                  outcome=ReportStep.Request.OUTCOME_DONE)
+    assert report.accepted
+    again = call(ReportStep, common.REPORT_SERVICE, robot_id='r1', session=reg.session,
+                 request_id=time.monotonic_ns(), step_id=claim.step.id,
+                 outcome=ReportStep.Request.OUTCOME_DONE)
+    assert not again.accepted and 'already done' in again.reason
+    client.destroy_node()
