@@ -179,13 +179,25 @@ def test_plan_index_ancestor_or_self():
     assert not index.depends(ids[(1, 0)], ids[(1, 1)])   # different branches
 
 
+def test_two_entries_make_two_independent_trees():
+    # [[1, 1]] entered from both ends: (0, 0) and (0, 1) are both entry cells, no parent rows.
+    plan = Plan([[1, 1]], 0, [[1, 1]], [(0, 0), (0, 1)], [], [
+        step(0, 1, 'add', (0, 0)), step(1, 1, 'add', (0, 1))])
+    index = plan_index(plan)
+    assert not index.depends(0, 1)
+    assert paper_batches(plan, 2) == [[0, 1]]
+    assert lower_bound(plan, 2)['entry'] == 0
+    sched = make_schedule(plan, 2, 'dag')
+    assert sched.makespan == 2 and replay(plan, sched.timed, 2).ok
+
+
 def test_plan_index_rejects_parent_rows_that_are_no_tree():
     cyclic = dataclasses.replace(RAMP, parent=[(0, 1, 0, 1)])
-    with pytest.raises(TermesInputError, match='do not form a tree'):
+    with pytest.raises(TermesInputError, match='do not form trees'):
         plan_index(cyclic)
-    with pytest.raises(TermesInputError, match='neither the root'):
+    with pytest.raises(TermesInputError, match='neither an entry'):
         plan_index(dataclasses.replace(RAMP, parent=[]))
-    with pytest.raises(TermesInputError, match='root'):
+    with pytest.raises(TermesInputError, match='entry'):
         plan_index(dataclasses.replace(RAMP, parent=[(0, 1, 0, 0), (0, 0, 0, 1)]))
 
 

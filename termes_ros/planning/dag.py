@@ -34,6 +34,7 @@ once everything placed is done, the cells the step uses hold exactly their seque
 
 from __future__ import annotations
 
+from collections import Counter
 import bisect
 import heapq
 
@@ -77,14 +78,16 @@ def lower_bound(plan: Plan, robots: int) -> dict[str, int]:
     """Lower bounds on the makespan of any schedule the DAG rules can produce, in time units.
 
     ``work``: total duration over ``robots`` robots (rounded up); ``entry``: every step with a
-    path puts a robot on the single entry cell at two distinct times (in and out), one robot at a
-    time; ``longest``: the longest step. ``bound`` is their maximum. The critical path of the
-    conflict DAG is *not* a bound here, because conflicting steps may overlap when physics allows
-    (it is ``critical_path`` in the result, for comparison). O(V + E).
+    path puts a robot on its entry cell at two distinct times (in and out), one robot at a time,
+    so the busiest entry cell needs twice its number of trips; ``longest``: the longest step.
+    ``bound`` is their maximum. The critical path of the conflict DAG is *not* a bound here,
+    because conflicting steps may overlap when physics allows (it is ``critical_path`` in the
+    result, for comparison). O(V + E).
     """
     durations = [duration(s) for s in plan.steps]
     work = -(-sum(durations) // robots)
-    entry = 2 * sum(1 for s in plan.steps if s.path) if len(plan.entries) == 1 else 0
+    trips = Counter(s.path[0] for s in plan.steps if s.path)
+    entry = 2 * max(trips.values(), default=0)
     longest = max(durations, default=0)
     critical = max(bottom_levels(plan, dag_predecessors(plan)), default=0)
     return {'work': work, 'entry': entry, 'longest': longest,

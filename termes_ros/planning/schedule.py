@@ -61,23 +61,28 @@ class PlanIndex:
 
 
 def plan_index(plan: Plan) -> PlanIndex:
-    """Index a plan for the paper rules; TermesInputError if its parent rows are no tree. O(n)."""
+    """Index a plan for the paper rules; TermesInputError if its parent rows are no tree. O(n).
+
+    Every entry cell is a root of the parent rows; they hang off one virtual node, the ground,
+    so steps under different entries never depend on each other.
+    """
     rows, cols = plan.shape
-    root = plan.entries[0]
-    parent = [-2] * (rows * cols)
-    parent[root[0] * cols + root[1]] = -1
+    ground = rows * cols
+    parent = [-2] * ground + [-1]
+    for r, c in plan.entries:
+        parent[r * cols + c] = ground
     for r, c, pr, pc in plan.parent:
-        if (r, c) == root:
-            raise TermesInputError(f'the root {list(root)} has a parent row')
+        if parent[r * cols + c] == ground:
+            raise TermesInputError(f'the entry {[r, c]} has a parent row')
         parent[r * cols + c] = pr * cols + pc
     if -2 in parent:
         cell = divmod(parent.index(-2), cols)
-        raise TermesInputError(f'cell {list(cell)} is neither the root nor in a parent row')
-    tree = RootedTree(parent, root[0] * cols + root[1])
+        raise TermesInputError(f'cell {list(cell)} is neither an entry nor in a parent row')
+    tree = RootedTree(parent, ground)
     try:
         tree.preorder
     except ValueError:
-        raise TermesInputError('the parent rows do not form a tree rooted at the entry') from None
+        raise TermesInputError('the parent rows do not form trees rooted at the entries') from None
     nodes = [s.cell[0] * cols + s.cell[1] for s in plan.steps]
     return PlanIndex(tree, nodes, [s.wave for s in plan.steps])
 
