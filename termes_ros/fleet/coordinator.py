@@ -22,12 +22,13 @@ Model (issue 7 design, Open-RMF free_fleet style):
 Rules: ``dag`` hands out any step whose physical predecessors (``dag_predecessors``: an earlier
 step that writes a cell this one reads or writes, or reads the cell it writes) are all done.
 ``paper`` hands out only steps of the current batch of the paper schedule and opens the next
-batch when every step of the current one is done (the barrier); inside a batch it also waits for
-those predecessors, because the seed's rules ignore timing: a batch may hold a step on a node and
-a later one on its ancestor, and if the later robot raises the ancestor while the earlier robot
-still has to walk back over it, the way back can become illegal. Both rules hand the lowest
-ready step id first, so one robot executes the plan in its sequential order. A claim or a report
-costs O(log n) plus the step's successors.
+batch when every step of the current one is done (the barrier); a batch is cut for the robots
+holding a lease when it opens (the live fleet: robots die and join), the plan's count before
+the first claim; inside a batch it also waits for those predecessors, because the seed's rules
+ignore timing: a batch may hold a step on a node and a later one on its ancestor, and if the
+later robot raises the ancestor while the earlier robot still has to walk back over it, the way
+back can become illegal. Both rules hand the lowest ready step id first, so one robot executes
+the plan in its sequential order. A claim or a report costs O(log n) plus the step's successors.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ import time
 from typing import Callable, Optional
 
 from termes_ros.planning.dag import dag_predecessors
-from termes_ros.planning.schedule import paper_batches
+from termes_ros.planning.schedule import paper_batch_end, paper_batches, plan_index, PlanIndex
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import ADD, Cell, Plan, plan_id, Step
 
@@ -151,6 +152,8 @@ class _Build:
     done_height: dict[Cell, int] = field(default_factory=dict)
     started: Optional[float] = None
     finished: Optional[float] = None
+    index: Optional[PlanIndex] = None
+    cut_robots: int = 1
 
 
 class Coordinator:
@@ -252,13 +255,14 @@ class Coordinator:
         return Ack(False, reason)
 
     def _new_build(self, plan: Plan, pid: str, robots: int, rules: str) -> _Build:
-        batches = [list(b) for b in paper_batches(plan, robots)]
+        index = plan_index(plan)
+        batches = [list(b) for b in paper_batches(plan, robots, index)]
         batch_of = [0] * len(plan.steps)
         for b, ids in enumerate(batches):
             for sid in ids:
                 batch_of[sid] = b
         build = _Build(plan, pid, rules, batches, batch_of, state=[PENDING] * len(plan.steps),
-                       batch_left=[len(b) for b in batches])
+                       batch_left=[len(b) for b in batches], index=index, cut_robots=robots)
         preds = dag_predecessors(plan)
         build.preds_left = [len(p) for p in preds]
         build.succs = [[] for _ in plan.steps]
@@ -459,10 +463,36 @@ class Coordinator:
                and build.current_batch + 1 < len(build.batches)):
             build.current_batch += 1
             moved = True
+            self._recut(build)
         if moved and build.rules == PAPER:
             build.ready = [i for i in build.batches[build.current_batch]
                            if build.state[i] == PENDING and build.preds_left[i] == 0]
             heapq.heapify(build.ready)
+
+    def _recut(self, build: _Build) -> None:
+        """Cut the batches from the one just opened on for the live fleet, if its size changed.
+
+        Paper rules only, once the build has started (until then the plan's robot count holds,
+        so a team still registering keeps the planner's batches). The live fleet is the robots
+        holding a lease; batches are runs of consecutive steps, so only the boundaries after
+        the opened batch's first step move. O(steps left * robots^2), and only on a change.
+        """
+        robots = self.robots_active()
+        if (build.rules != PAPER or build.started is None or robots < 1
+                or robots == build.cut_robots):
+            return
+        first = build.current_batch
+        start, rest = build.batches[first][0], []
+        while start < len(build.plan.steps):
+            end = paper_batch_end(build.index, start, robots)
+            rest.append(list(range(start, end)))
+            start = end
+        build.batches[first:] = rest
+        build.batch_left[first:] = [sum(build.state[i] != DONE for i in ids) for ids in rest]
+        for b, ids in enumerate(rest, start=first):
+            for sid in ids:
+                build.batch_of[sid] = b
+        build.cut_robots = robots
 
     def _return_to_pool(self, sid: int) -> None:
         build = self._build
