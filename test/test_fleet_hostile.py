@@ -28,6 +28,7 @@ from termes_ros.fleet.journal import Journal
 from termes_ros.fleet.world import World
 from termes_ros.planning.plan import ADD, plan_id, Step
 from termes_ros.planning.planner import make_plan
+from termes_ros.planning.schedule import paper_batch_end, plan_index
 
 PLAN = make_plan([[2, 1], [0, 3]])
 OTHER_PLAN = make_plan([[1]])
@@ -85,7 +86,7 @@ def coordinator_snapshot(coord: Coordinator, journal: Journal) -> object:
     """Everything the coordinator remembers, except the refusal note it shows on progress."""
     build = coord._build
     build_state = None if build is None else {
-        k: v for k, v in vars(build).items() if k not in ('plan', 'ready')}
+        k: v for k, v in vars(build).items() if k not in ('plan', 'ready', 'index')}
     if build is not None:
         build_state['ready'] = sorted(build.ready)
     return copy.deepcopy((
@@ -407,3 +408,31 @@ def test_good_robots_alone_finish_the_build() -> None:
                                     client.step.id, True).accepted
     assert coord.finished
     assert world.heights.tolist() == PLAN.target
+
+
+def test_paper_batches_follow_the_live_fleet() -> None:
+    """Planned for one robot: batch 1 opens with three leases live, batch 2 with one."""
+    now = [0.0]
+    coord = Coordinator(LEASE, clock=lambda: now[0])
+    assert coord.load_plan(PLAN, 1, PAPER).accepted
+    world = World(ROWS, COLS, PLAN.entries)
+    clients = {rid: Client(coord.register(rid).session) for rid in ROBOT_IDS}
+    index = plan_index(PLAN)
+
+    def run(expected: int) -> None:
+        client = clients['r0']
+        step = coord.claim('r0', client.session, client.next_request()).step
+        assert step.id == expected
+        perform(world, 'r0', step)
+        assert coord.report('r0', client.session, client.next_request(), step.id, True).accepted
+
+    run(0)
+    assert coord._build.batches[1] == list(range(1, paper_batch_end(index, 1, 3))) == [1, 2, 3]
+    run(1)
+    run(2)
+    now[0] += LEASE + 0.1
+    assert coord.heartbeat('r0', clients['r0'].session).accepted is False
+    clients['r0'] = Client(coord.register('r0').session)
+    assert coord.expire_leases(lambda: world.heights.tolist()) == ['r1', 'r2']
+    run(3)
+    assert coord._build.batches[2] == list(range(4, paper_batch_end(index, 4, 1))) == [4]
