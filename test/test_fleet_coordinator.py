@@ -257,3 +257,14 @@ def test_progress_counts_blocks_and_eta():
     assert p.eta_seconds == pytest.approx(2.0 * (total - 1))
     assert p.percent_done == pytest.approx(100.0 / total)
     assert np.isclose(p.elapsed_seconds, 2.0)
+
+
+def test_extended_leases_survive_a_coordinator_stall():
+    clock = Clock()
+    coord = _coordinator(SMALL, robots=1, lease_seconds=2.0, clock=clock)
+    Robot(coord, 'r1').claim()
+    clock.now += 5.0
+    coord.extend_leases(5.0)
+    assert coord.expire_leases(lambda: None) == []
+    clock.now += 2.5
+    assert coord.expire_leases(lambda: None) == ['r1']

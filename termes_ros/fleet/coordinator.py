@@ -333,6 +333,11 @@ class Coordinator:
         self._renew(robot)
         return Ack(True)
 
+    def extend_leases(self, seconds: float) -> None:
+        """Push every lease ``seconds`` later: the coordinator could not hear robots that long."""
+        for robot in self._robots.values():
+            robot.expires += seconds
+
     def robots_active(self) -> int:
         """Robots whose lease has not lapsed."""
         now = self._clock()

@@ -19,6 +19,7 @@ from typing import Optional
 
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.time import Time
 from rclpy.task import Future
 from termes_msgs.msg import Plan as PlanMsg, PlanProgress, WorldState
 from termes_msgs.srv import (ClaimStep, Heartbeat, RegisterRobot, ReportStep, ResetBuild,
@@ -56,6 +57,8 @@ class CoordinatorNode(Node):
         self.core = rules.Coordinator(lease, journal=Journal(journal) if journal else None)
         self._heights: Optional[list[list[int]]] = None
         self._world_plan = ''
+        self._heights_as_of = 0.0
+        self._last_tick = time.monotonic()
         self._waiters: list[Future] = []
         self._refused_plan: Optional[PlanMsg] = None
         self._last_progress = 0.0
@@ -109,6 +112,10 @@ class CoordinatorNode(Node):
         except TermesInputError as exc:
             self.get_logger().warn(f'world state ignored: {exc}')
             return
+        # When the world took this snapshot, on the monotonic clock the rules object runs on.
+        age = self.get_clock().now().nanoseconds * 1e-9 - Time.from_msg(
+            msg.header.stamp).nanoseconds * 1e-9
+        self._heights_as_of = time.monotonic() - max(0.0, age)
         if msg.plan_id != self._world_plan:
             self._world_plan = msg.plan_id
             self._changed()
@@ -196,7 +203,15 @@ class CoordinatorNode(Node):
             self._publish_progress()
 
     def _tick(self) -> None:
-        dropped = self.core.expire_leases(self._world_heights)
+        now = time.monotonic()
+        stalled = now - self._last_tick
+        self._last_tick = now
+        if stalled > self.core.lease_seconds / 2:
+            # This node was not listening (starved of CPU, or a long callback): robots could
+            # not renew their leases meanwhile, so they must not lose them for it.
+            self.core.extend_leases(stalled)
+            self.get_logger().warn(f'coordinator stalled {stalled:.1f} s; leases extended')
+        dropped = self.core.expire_leases(self._world_heights, self._heights_as_of)
         for rid in dropped:
             self.get_logger().warn(f'robot {rid} lost its lease')
             self._retire(rid)

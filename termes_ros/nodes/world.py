@@ -27,6 +27,8 @@ from termes_ros.fleet.world import Outcome, World
 from termes_ros.nodes import common
 from termes_ros.nodes.convert import cell_msg, cell_of, height_map, matrix_of, step_of
 
+STATE_PERIOD = 1.0
+"""Seconds between world states when nothing changes (their stamps tell how fresh heights are)."""
 _STRUCTURE = ColorRGBA(r=0.55, g=0.55, b=0.6, a=1.0)
 _RAMP = ColorRGBA(r=0.95, g=0.6, b=0.15, a=1.0)
 _ROBOT = ColorRGBA(r=0.1, g=0.4, b=0.95, a=1.0)
@@ -45,6 +47,7 @@ class WorldNode(Node):
         self._marker_period = 1.0 / common.declare(self, 'marker_rate', 5.0,
                                                    'highest rate of RViz marker messages, Hz')
         self._last_markers = 0.0
+        self._last_state = 0.0
         self._markers_dirty = False
         self.world: Optional[World] = None
         self._plan_id = ''
@@ -134,10 +137,11 @@ class WorldNode(Node):
             self._markers_dirty = False
             self._last_markers = time.monotonic()
             self._marker_pub.publish(self._markers(self.get_clock().now().to_msg()))
-        if not self._dirty:
+        if not self._dirty and time.monotonic() - self._last_state < STATE_PERIOD:
             return
+        self._markers_dirty = self._markers_dirty or self._dirty
         self._dirty = False
-        self._markers_dirty = True
+        self._last_state = time.monotonic()
         stamp = self.get_clock().now().to_msg()
         w = self.world
         msg = WorldState(plan_id=self._plan_id, heights=height_map(w.heights.tolist(), stamp),
