@@ -16,8 +16,9 @@ import argparse
 
 from termes_ros.cli.plan import add_planner_arguments, bounded_int, planner_options
 from termes_ros.planning.dag import lower_bound
+from termes_ros.planning.plan import Plan
 from termes_ros.planning.planner import make_plan
-from termes_ros.planning.schedule import DAG, PAPER, make_schedule
+from termes_ros.planning.schedule import DAG, PAPER, Schedule, make_schedule
 from termes_ros.planning.structure import load_structure
 from termes_ros.planning.timing import replay
 
@@ -48,7 +49,7 @@ VARIANTS = ((PAPER, None), (DAG, True), (DAG, False))
 """(rules, collisions) of the three columns: paper rules, DAG rules, DAG rules with ghosts."""
 
 
-def _verdict(plan, schedule) -> str:
+def _verdict(plan: Plan, schedule: Schedule) -> str:
     result = replay(plan, schedule.timed, schedule.robots, collisions=schedule.collisions)
     return 'ok' if result.ok else f'FAIL@{result.time}'
 
