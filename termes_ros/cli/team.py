@@ -225,10 +225,10 @@ def _fill(summary: TeamSummary, observer, wall: float) -> None:
 class ProgressBar:
     """One status line on stderr, redrawn in place on a terminal, else every few seconds."""
 
-    def __init__(self, stream=sys.stderr, width: int = 30) -> None:
-        self._stream = stream
+    def __init__(self, stream=None, width: int = 30) -> None:
+        self._stream = stream or sys.stderr
         self._width = width
-        self._tty = stream.isatty()
+        self._tty = self._stream.isatty()
         self._last = 0.0
 
     def __call__(self, p) -> None:
