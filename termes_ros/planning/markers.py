@@ -16,11 +16,14 @@ its high end in ``[A, B]``, and ``top`` is the highest level at which anything i
 subtree changes (for the parent's own S2'). The parent merges its placed children (min, max,
 min, max) and solves a 1-D DP over waves and heights for its own markers.
 
-Per node: child placement is greedy (longest child plan first, smallest even delay that keeps
-the parent feasible, checked by interval propagation in O(K)); then the exact DP costs
-O(K * Hmax) for K waves. A node's plan depends only on its target and its children's plans, so
-the local search re-solves one changed subtree and its ancestors (:class:`TreeDP`,
-:mod:`termes_ros.planning.search`).
+Per node: child placement is greedy (longest child plan first; the first at delay 0, each next
+one at the cheapest for the parent of the first ``EXTRA_DELAYS + 1`` even delays that keep the
+parent feasible, feasibility checked by interval propagation in O(K)); then the exact DP costs
+O(K * Hmax) for K waves. Trying more delays, or every combination of delays jointly, did not
+lower the scores on the Table 1 instances. A node's plan depends only on its target and its
+children's plans, so the local search re-solves one changed subtree and its ancestors
+(:class:`TreeDP` memoises solves, :func:`relay_plan` short-cuts chains of empty cells,
+:mod:`termes_ros.planning.search` does the flips).
 
 Score (the seed's Compute-Tree-Score) = sum over nodes of sum |marker changes| = steps.
 """
