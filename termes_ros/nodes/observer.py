@@ -17,6 +17,7 @@ from termes_ros.fleet.observer import Execution, RuleObserver
 from termes_ros.nodes import common
 from termes_ros.nodes.convert import matrix_of, plan_of
 from termes_ros.planning.dag import dag_predecessors
+from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan
 
 
@@ -50,7 +51,12 @@ class TeamObserver(Node):
                                      self._on_robot, common.latched(common.ROBOT_STATE_DEPTH))
 
     def _on_plan(self, msg: PlanMsg) -> None:
-        self.plan_msg, self.plan = msg, plan_of(msg)
+        try:
+            plan = plan_of(msg)
+        except TermesInputError as exc:
+            self.get_logger().warn(f'plan {msg.plan_id} ignored: {exc}')
+            return
+        self.plan_msg, self.plan = msg, plan
 
     def _on_batch(self, msg: StepBatch) -> None:
         self.batch_count = msg.count

@@ -1,0 +1,138 @@
+"""Broken and foreign input over real DDS: the coordinator and world nodes refuse it, unchanged.
+
+Plans whose content does not hash to their id or whose cells leave the grid are refused; a
+different plan mid-build is refused (progress says why) while the same plan from a restarted
+planner is recognised; requests from unknown robots or with stale sessions are refused with a
+reason. The ROS-free rules behind this are fuzzed in test_fleet_hostile.py; this checks that
+the node shells pass every refusal through.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Callable
+
+import pytest
+import rclpy
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from termes_msgs.msg import Plan as PlanMsg, PlanProgress
+from termes_msgs.srv import ClaimStep, RegisterRobot, ReportStep, WorldAction
+
+from termes_ros.nodes import common
+from termes_ros.nodes.convert import cell_msg, plan_msg
+from termes_ros.nodes.coordinator import CoordinatorNode
+from termes_ros.nodes.world import WorldNode
+from termes_ros.planning.plan import plan_id
+from termes_ros.planning.planner import make_plan
+
+PLAN = make_plan([[2, 1], [0, 3]])
+OTHER = make_plan([[1, 1]])
+
+
+def message(plan, pid: str = '') -> PlanMsg:
+    """The plan as the planner publishes it (with its own id unless ``pid`` is given)."""
+    return plan_msg(plan, pid or plan_id(plan), 'test', 2, 'paper', 1)
+
+
+class Operator(Node):
+    """Publishes plans like a planner, watches progress, calls services like a robot."""
+
+    def __init__(self, context) -> None:
+        super().__init__('operator', context=context)
+        self.progress: PlanProgress | None = None
+        self.create_subscription(PlanProgress, common.PROGRESS_TOPIC, self._on_progress,
+                                 common.reliable(10))
+        self.clients_ = {srv: self.create_client(srv, name) for srv, name in (
+            (RegisterRobot, common.REGISTER_SERVICE), (ClaimStep, common.CLAIM_SERVICE),
+            (ReportStep, common.REPORT_SERVICE), (WorldAction, common.WORLD_ACTION_SERVICE))}
+
+    def _on_progress(self, msg: PlanProgress) -> None:
+        self.progress = msg
+
+    def call(self, srv, **fields):
+        client = self.clients_[srv]
+        assert client.wait_for_service(timeout_sec=10)
+        answer = client.call(srv.Request(**fields), timeout_sec=10)
+        assert answer is not None
+        return answer
+
+
+def wait_for(condition: Callable[[], bool], seconds: float = 15.0) -> None:
+    deadline = time.monotonic() + seconds
+    while not condition():
+        assert time.monotonic() < deadline, 'timed out'
+        time.sleep(0.05)
+
+
+@pytest.fixture
+def graph(ros_env):
+    """Coordinator and world nodes (no planner) and an operator, spinning in a thread."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = MultiThreadedExecutor(num_threads=2, context=context)
+    nodes = [CoordinatorNode(context=context), WorldNode(context=context), Operator(context)]
+    for node in nodes:
+        executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    yield context, nodes[0], nodes[2]
+    executor.shutdown()
+    for node in nodes:
+        node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    thread.join(timeout=5)
+
+
+def publish(context, msg: PlanMsg) -> Node:
+    """A fresh planner-like node that publishes ``msg`` latched (a restarted planner)."""
+    node = rclpy.create_node('fake_planner', context=context)
+    node.create_publisher(PlanMsg, common.PLAN_TOPIC, common.latched(1)).publish(msg)
+    return node
+
+
+def test_broken_and_foreign_plans_and_requests_are_refused(graph) -> None:
+    context, coordinator, op = graph
+    wait_for(lambda: op.progress is not None)
+    assert op.progress.state == PlanProgress.STATE_WAITING_FOR_PLAN
+
+    forged = publish(context, message(PLAN, pid='0123456789abcdef'))
+    outside = message(PLAN)
+    outside.steps[0].cell = cell_msg((99, 0))
+    outside_pub = publish(context, outside)
+    time.sleep(2.0)
+    assert coordinator.core.plan_id == ''
+    assert op.progress.state == PlanProgress.STATE_WAITING_FOR_PLAN
+    refused = op.call(WorldAction, robot_id='r1', action=WorldAction.Request.ACTION_MOVE,
+                      path=[cell_msg((0, 0))])
+    assert not refused.accepted and refused.reason
+    for node in (forged, outside_pub):
+        node.destroy_node()
+
+    good = publish(context, message(PLAN))
+    wait_for(lambda: op.progress.plan_id == plan_id(PLAN))
+    good.destroy_node()
+    again = publish(context, message(PLAN))
+    foreign = publish(context, message(OTHER))
+    wait_for(lambda: op.progress.state == PlanProgress.STATE_REFUSED_PLAN)
+    assert op.progress.plan_id == plan_id(PLAN) and plan_id(OTHER) in op.progress.detail
+    for node in (again, foreign):
+        node.destroy_node()
+
+    assert not op.call(RegisterRobot, robot_id='').accepted
+    reg = op.call(RegisterRobot, robot_id='r1', plan_id=plan_id(OTHER))
+    assert not reg.accepted and plan_id(OTHER) in reg.reason
+    for answer in (op.call(ClaimStep, robot_id='ghost', session='x', request_id=1),
+                   op.call(ReportStep, robot_id='ghost', session='x', request_id=1, step_id=0)):
+        assert not answer.accepted and 'unknown robot' in answer.reason
+    reg = op.call(RegisterRobot, robot_id='r1')
+    assert reg.accepted
+    stale = op.call(ClaimStep, robot_id='r1', session='0' * 16, request_id=1)
+    assert not stale.accepted and 'session' in stale.reason
+    report = op.call(ReportStep, robot_id='r1', session=reg.session, request_id=2, step_id=3)
+    assert not report.accepted and 'step 3' in report.reason
+    outside_move = op.call(WorldAction, robot_id='r1', action=WorldAction.Request.ACTION_MOVE,
+                           path=[cell_msg((0, 0)), cell_msg((-1, 0))])
+    assert not outside_move.accepted and 'outside the grid' in outside_move.reason
+    assert coordinator.core.progress().steps_done == 0
