@@ -24,9 +24,10 @@ from hypothesis.stateful import (initialize, invariant, precondition, rule,
 import numpy as np
 
 from termes_ros.fleet.coordinator import ASSIGNED, CLAIMED, Coordinator, DAG, PAPER
+from termes_ros.fleet.driver import perform_step, StepOutcome
 from termes_ros.fleet.journal import Journal
 from termes_ros.fleet.world import World
-from termes_ros.planning.plan import ADD, plan_id, Step
+from termes_ros.planning.plan import ADD, plan_id, REMOVE, Step
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.schedule import paper_batch_end, plan_index
 
@@ -359,6 +360,24 @@ class HostileFleet(RuleBasedStateMachine):
         act = self.world.drop if body.carrying else self.world.pick_up
         self.refused(lambda: act(rid, None, reservoir=True))
 
+    @rule(rid=st.sampled_from(ROBOT_IDS + GHOST_IDS), op=st.sampled_from([ADD, REMOVE]),
+          flaw=st.sampled_from(['outside', 'jump', 'no entry', 'own path']), data=st.data())
+    def execute_broken_step(self, rid: str, op: str, flaw: str, data) -> None:
+        """A whole step for the world to run (ExecuteStep) that cannot run to its end."""
+        entry = PLAN.entries[0]
+        walk = [entry, (entry[0] + 1, entry[1]), (entry[0] + 2, entry[1])]
+        cell = (entry[0] + 2, entry[1] + 1)
+        if flaw == 'outside':
+            cell = data.draw(outside_cells)
+        elif flaw == 'jump':
+            walk.append((entry[0] + 4, entry[1]))
+        elif flaw == 'no entry':
+            walk = walk[1:]
+        else:
+            cell = walk[-1]
+        step = Step(0, 1 if op == ADD else 2, op, cell, tuple(walk))
+        self.refused(lambda: _Refusal(perform_step(self.world, rid, step)))
+
     # -- invariants -----------------------------------------------------------------------
 
     @invariant()
@@ -384,6 +403,21 @@ class HostileFleet(RuleBasedStateMachine):
         carried = sum(b.carrying for b in w.robots.values())
         assert (w.taken_from_reservoir - w.returned_to_reservoir
                 == int(w.heights.sum()) + carried + w.held_by_retired)
+
+
+@dataclass(frozen=True)
+class _Refusal:
+    """A step outcome seen as an answer: accepted when the step ran to its end."""
+
+    outcome: StepOutcome
+
+    @property
+    def accepted(self) -> bool:
+        return self.outcome.error is None
+
+    @property
+    def reason(self) -> str:
+        return self.outcome.error or ''
 
 
 TestHostileFleet = HostileFleet.TestCase

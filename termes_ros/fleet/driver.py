@@ -170,5 +170,12 @@ def local_world_link(world: World, robot_id: str) -> WorldLink:
 
 
 def perform_step(world: World, robot_id: str, step: Step) -> StepOutcome:
-    """Run a whole step on an in-process world (what the world node does for zero-time robots)."""
+    """Run a whole step on an in-process world (what the world node does for zero-time robots).
+
+    The step is checked whole first (:meth:`World.step_error`): one that could not run to its
+    end is refused before its first action, so a refused step changes nothing.
+    """
+    reason = world.step_error(robot_id, step)
+    if reason:
+        return StepOutcome(reason, False, world.refuse(robot_id, reason))
     return run_actions(step, local_world_link(world, robot_id))

@@ -17,8 +17,9 @@ from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
-from termes_ros.planning.plan import ADD, Cell, REMOVE
-from termes_ros.planning.simulate import action_error, apply_action, GROUND, move_error
+from termes_ros.planning.plan import ADD, Cell, REMOVE, Step
+from termes_ros.planning.simulate import (action_error, apply_action, execute_step, GROUND,
+                                          move_error)
 
 
 @dataclass(frozen=True)
@@ -130,6 +131,21 @@ class World:
                 self.picked_up += 1
         body.carrying = op == REMOVE
         return self._answer(robot_id, None, body)
+
+    def step_error(self, robot_id: str, step: Step) -> Optional[str]:
+        """Why ``step`` could not run whole for the robot now, or None. O(cells + path).
+
+        A whole step starts at the reservoir empty-handed; its moves and its action are checked
+        on a copy of the heights by the simulator (the way back mirrors the way in).
+        """
+        body = self.robot(robot_id)
+        if body.cell is not GROUND or body.carrying:
+            return 'a whole step starts at the reservoir, empty-handed'
+        return execute_step(self.heights.copy(), step, self.entries)
+
+    def refuse(self, robot_id: str, reason: str) -> Outcome:
+        """Count a refusal decided before any single action (a whole step); nothing changes."""
+        return self._answer(robot_id, reason)
 
     def retire(self, robot_id: str) -> Outcome:
         """Take a robot that is gone (its lease lapsed) off the world, wherever it stands.
