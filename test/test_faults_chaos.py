@@ -1,9 +1,9 @@
 """A short chaos run on a real multi-process team (the test-sized ``termes bench faults``).
 
 Three agents, the planner, the coordinator (journaling to SQLite) and the world run as separate
-processes; one agent is SIGKILLed mid-build and a fresh one joins, the coordinator is SIGKILLed
-and restarted, the planner too. The build must complete with the target heights and every
-block accounted for. About a minute on an idle machine.
+processes; one agent is SIGKILLed mid-build (and later restarted under its own id) and a fresh
+one joins, the coordinator is SIGKILLed and restarted, the planner too. The build must complete
+with the target heights and every block accounted for. About a minute on an idle machine.
 """
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ from pathlib import Path
 import random
 
 from termes_ros.cli.bench_faults import (format_report, JOIN_AGENT, KILL_AGENT,
-                                         KILL_COORDINATOR, KILL_PLANNER, plan_faults, run_chaos)
+                                         KILL_COORDINATOR, KILL_PLANNER, plan_faults,
+                                         RESTART_AGENT, run_chaos)
 from termes_ros.cli.team import TeamOptions
 
 
@@ -22,7 +23,8 @@ def test_plan_faults_never_kills_every_robot() -> None:
         faults = plan_faults(2, 5, random.Random(seed))
         kills = [f.target for f in faults if f.what == KILL_AGENT]
         assert len(kills) == 1 and [f.what for f in faults].count(JOIN_AGENT) == 1
-        assert all(0.1 <= f.share <= 0.8 for f in faults)
+        assert [f.target for f in faults if f.what == RESTART_AGENT] == kills
+        assert all(0.1 <= f.share <= 0.85 for f in faults)
         assert {KILL_COORDINATOR, KILL_PLANNER} <= {f.what for f in faults}
 
 
@@ -35,8 +37,8 @@ def test_team_survives_kills_and_restarts(ros_env: dict[str, str], tmp_path: Pat
     text = format_report(report)
     assert not report.error, text
     injected = ' | '.join(report.faults)
-    for what in (KILL_AGENT, JOIN_AGENT, KILL_COORDINATOR, 'restart coordinator', KILL_PLANNER,
-                 'restart planner'):
+    for what in (KILL_AGENT, RESTART_AGENT, JOIN_AGENT, KILL_COORDINATOR, 'restart coordinator',
+                 KILL_PLANNER, 'restart planner'):
         assert what in injected, text
     assert report.completed and report.steps_done == report.steps_total > 0, text
     assert report.heights_match_target, text

@@ -5,7 +5,8 @@ same team (planner, coordinator with a SQLite journal, world, K agents, each its
 on localhost-only DDS) builds it again while faults are injected at random moments (seeded),
 each when the build has reached a random share of its steps, plus a random fraction of a second
 so that it lands mid-step: ``--kills`` agents are SIGKILLed (never all of them), a fresh robot
-joins right after the first kill, the coordinator is SIGKILLed once and restarted a second
+joins right after the first kill, the first killed agent is restarted under its own id later
+(its old body is still in the world), the coordinator is SIGKILLed once and restarted a second
 later (it resumes from its journal, the agents re-register by themselves), and the planner is
 SIGKILLed and restarted once (it republishes the same plan, which the coordinator recognises by
 its content hash).
@@ -37,6 +38,7 @@ from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.structure import load_structure
 
 KILL_AGENT = 'kill agent'
+RESTART_AGENT = 'restart agent'
 JOIN_AGENT = 'join agent'
 KILL_COORDINATOR = 'kill coordinator'
 RESTART_COORDINATOR = 'restart coordinator'
@@ -90,8 +92,9 @@ class FaultReport:
 def plan_faults(robots: int, kills: int, rng: random.Random) -> list[Fault]:
     """The chaos schedule: agent kills, one joiner, one coordinator and one planner restart.
 
-    Shares of the build are drawn in 0.1..0.8 so every fault lands mid-build; at most
-    ``robots - 1`` original agents are killed, so someone (with the joiner) always remains.
+    Shares of the build are drawn in 0.1..0.85 so every fault lands mid-build; at most
+    ``robots - 1`` original agents are killed, so someone (with the joiner) always remains;
+    the first one killed comes back later under its own id (its old body is still in the world).
     """
     if robots < 1 or kills < 0:
         raise TermesInputError(f'need robots >= 1 and kills >= 0, got {robots} and {kills}')
@@ -102,6 +105,8 @@ def plan_faults(robots: int, kills: int, rng: random.Random) -> list[Fault]:
     if faults:
         first = faults[0]
         faults.append(Fault(first.share, first.delay + 0.01, JOIN_AGENT, f'robot{robots + 1}'))
+        faults.append(Fault(first.share + rng.uniform(0.05, 0.15), rng.uniform(0.0, 0.5),
+                            RESTART_AGENT, first.target))
     coordinator = rng.uniform(0.2, 0.6)
     planner = rng.uniform(0.3, 0.8)
     faults.append(Fault(coordinator, rng.uniform(0.0, 0.5), KILL_COORDINATOR, 'coordinator'))
@@ -209,8 +214,9 @@ def _drive(opts: TeamOptions, observer, executor, team: TeamProcesses, faults: l
            report: FaultReport, start: float) -> str:
     """Spin, inject the faults when their time comes, until the build finishes; '' or why not.
 
-    A fault becomes due ``delay`` seconds after the build reached its share of the steps; a
-    killed coordinator or planner is started again ``RESTART_DELAY`` seconds after its kill.
+    A fault becomes due ``delay`` seconds after the build reached its share of the steps (an
+    agent restart only once the agent is dead); a killed coordinator or planner is started
+    again ``RESTART_DELAY`` seconds after its kill.
     """
     waiting = list(faults)
     timeline: list[tuple[float, Fault]] = []
@@ -220,7 +226,8 @@ def _drive(opts: TeamOptions, observer, executor, team: TeamProcesses, faults: l
         progress = observer.progress
         share = (progress.steps_done / progress.steps_total
                  if progress is not None and progress.steps_total else 0.0)
-        for fault in [f for f in waiting if share >= f.share]:
+        for fault in [f for f in waiting if share >= f.share and not (
+                f.what == RESTART_AGENT and f.target in team.procs)]:
             waiting.remove(fault)
             timeline.append((now + fault.delay, fault))
         for when, fault in sorted([e for e in timeline if e[0] <= now], key=lambda e: e[0]):
@@ -230,6 +237,8 @@ def _drive(opts: TeamOptions, observer, executor, team: TeamProcesses, faults: l
                                  f'({now - start:.1f} s)')
             if fault.what == KILL_AGENT:
                 team.kill(fault.target)
+            elif fault.what == RESTART_AGENT:
+                team.start(fault.target)
             elif fault.what in (KILL_COORDINATOR, KILL_PLANNER):
                 team.kill(fault.target)
                 again = RESTART_COORDINATOR if fault.what == KILL_COORDINATOR else RESTART_PLANNER

@@ -23,12 +23,13 @@ Rules: ``dag`` hands out any step whose physical predecessors (``dag_predecessor
 step that writes a cell this one reads or writes, or reads the cell it writes) are all done.
 ``paper`` hands out only steps of the current batch of the paper schedule and opens the next
 batch when every step of the current one is done (the barrier); a batch is cut for the robots
-holding a lease when it opens (the live fleet: robots die and join), the plan's count before
-the first claim; inside a batch it also waits for those predecessors, because the seed's rules
-ignore timing: a batch may hold a step on a node and a later one on its ancestor, and if the
-later robot raises the ancestor while the earlier robot still has to walk back over it, the way
-back can become illegal. Both rules hand the lowest ready step id first, so one robot executes
-the plan in its sequential order. A claim or a report costs O(log n) plus the step's successors.
+holding a lease when it opens (the live fleet: robots die and join), the plan's count until
+that many robots registered; inside a batch it also waits for those predecessors, because the
+seed's rules ignore timing: a batch may hold a step on a node and a later one on its ancestor,
+and if the later robot raises the ancestor while the earlier robot still has to walk back over
+it, the way back can become illegal. Both rules hand the lowest ready step id first, so one
+robot executes the plan in its sequential order. A claim or a report costs O(log n) plus the
+step's successors.
 """
 
 from __future__ import annotations
@@ -153,6 +154,7 @@ class _Build:
     started: Optional[float] = None
     finished: Optional[float] = None
     index: Optional[PlanIndex] = None
+    planned_robots: int = 1
     cut_robots: int = 1
 
 
@@ -167,6 +169,7 @@ class Coordinator:
         self._clock = clock
         self._journal = journal
         self._robots: dict[str, _Robot] = {}
+        self._known: set[str] = set()
         self._build: Optional[_Build] = None
         self._refusal = ''
 
@@ -262,7 +265,8 @@ class Coordinator:
             for sid in ids:
                 batch_of[sid] = b
         build = _Build(plan, pid, rules, batches, batch_of, state=[PENDING] * len(plan.steps),
-                       batch_left=[len(b) for b in batches], index=index, cut_robots=robots)
+                       batch_left=[len(b) for b in batches], index=index,
+                       planned_robots=robots, cut_robots=robots)
         preds = dag_predecessors(plan)
         build.preds_left = [len(p) for p in preds]
         build.succs = [[] for _ in plan.steps]
@@ -297,6 +301,7 @@ class Coordinator:
         if old is not None and old.step is not None:
             self._orphan(old.step, self._clock())
         self._robots[robot_id] = _Robot(secrets.token_hex(8), self._clock() + self.lease_seconds)
+        self._known.add(robot_id)
         return Registration(True, '', self._robots[robot_id].session, self.plan_id,
                             self.lease_seconds)
 
@@ -477,13 +482,13 @@ class Coordinator:
     def _recut(self, build: _Build) -> None:
         """Cut the batches from the one just opened on for the live fleet, if its size changed.
 
-        Paper rules only, once the build has started (until then the plan's robot count holds,
-        so a team still registering keeps the planner's batches). The live fleet is the robots
-        holding a lease; batches are runs of consecutive steps, so only the boundaries after
+        Paper rules only, and only once as many robots registered as the plan was cut for (a
+        team still coming up keeps the planner's batches). The live fleet is the robots holding
+        a lease; batches are runs of consecutive steps, so only the boundaries after
         the opened batch's first step move. O(steps left * robots^2), and only on a change.
         """
         robots = self.robots_active()
-        if (build.rules != PAPER or build.started is None or robots < 1
+        if (build.rules != PAPER or len(self._known) < build.planned_robots or robots < 1
                 or robots == build.cut_robots):
             return
         first = build.current_batch

@@ -154,10 +154,10 @@ class World:
         reservoir minus blocks returned always equal the blocks on the grid plus the blocks
         carried by robots, alive or retired. Should the robot act again it starts afresh at the
         reservoir, empty-handed, so a robot wrongly thought dead cannot finish its old step.
+        Retiring a robot that is not in the world changes nothing (it is accepted, idempotent).
         """
         body = self.robots.pop(robot_id, None)
-        if body is None:
-            return self._answer(robot_id, f'robot {robot_id!r} is not in the world')
-        self.held_by_retired += body.carrying
-        self.accepted += 1
-        return Outcome(True, '', GROUND, 0, False)
+        if body is not None:
+            self.held_by_retired += body.carrying
+            self.accepted += 1
+        return Outcome(True, '' if body is not None else 'not in the world', GROUND, 0, False)

@@ -177,6 +177,7 @@ class AgentNode(Node):
             raise TermesInputError(f'unknown driver {driver!r} (available: '
                                    f'{", ".join(sorted(DRIVERS))})')
         services = _Services(self, timeout)
+        self._sim_services = services if driver == 'simulated' else None
         self._state_pub = self.create_publisher(RobotState, common.ROBOT_STATE_TOPIC,
                                                 common.latched(common.ROBOT_STATE_DEPTH))
         self._lock = threading.Lock()
@@ -194,8 +195,18 @@ class AgentNode(Node):
         self._worker.start()
 
     def _work(self) -> None:
+        if self._sim_services is not None:
+            self._leave_old_body()
         mode = self.agent.run(lambda: self._stop.is_set() or not rclpy.ok())
         self.get_logger().info(f'{self.robot_id} stopped: {mode}')
+
+    def _leave_old_body(self) -> None:
+        """A simulated robot that (re)starts begins at the reservoir: the body an earlier run
+        of this robot id left in the world (maybe on the grid, with a block) is retired first,
+        before this run acts; the world counts a block it held. No body: nothing to do."""
+        s = self._sim_services
+        s.call(s.world, WorldAction.Request(robot_id=self.robot_id,
+                                            action=WorldAction.Request.ACTION_RETIRE))
 
     def _beat(self) -> None:
         """Renew the lease between requests (the coordinator renews it on every request too).
