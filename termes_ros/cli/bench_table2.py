@@ -4,9 +4,10 @@ Plans each model (planner flags as ``termes plan``; the default tree here is ``r
 it for every robot count under the paper rules, the DAG rules (collision-free) and the DAG rules
 with ghost robots, referees every schedule with the event-level simulator (collisions checked
 for the DAG column, ignored for the paper and ghost columns, as in the seed)
-and prints batches, makespan and speed-up beside the published 1/2/3-robot time steps, with the
-lower bound of :func:`~termes_ros.planning.dag.lower_bound` and how close the DAG schedule
-comes to it. Exit code 1 if a DAG schedule fails the referee (a paper schedule that fails is
+and prints batches, makespan and speed-up beside the published 1/2/3-robot time steps. For the
+DAG column it also prints the lower bound of :func:`~termes_ros.planning.dag.lower_bound`
+(``bound``, strict) and ``max(critical path, work / K)`` (``cpb``, not strict: conflicting steps
+may overlap when physics allows) with how close the schedule comes to each. Exit code 1 if a DAG schedule fails the referee (a paper schedule that fails is
 reported as the finding it is).
 """
 
@@ -60,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
     print(f'planner: {planner_options(args)}; time unit = one move, pickup or drop; '
           f'paper and ghost schedules ignore collisions, dag schedules avoid them')
     print(f'{"model":<13} {"K":>2} {"steps":>5} | {"batches":>7} {"paper":>6} {"x":>5} '
-          f'{"valid":>6} | {"dag":>6} {"x":>5} {"bound":>6} {"/bnd":>5} {"valid":>6} | '
+          f'{"valid":>6} | {"dag":>6} {"x":>5} {"bound":>6} {"/bnd":>5} {"cpb":>6} {"/cpb":>5} '
+          f'{"valid":>6} | '
           f'{"ghosts":>6} {"x":>5} {"valid":>6} | {"published":>9} {"x":>5}')
     speedups: dict[tuple[str, int], list[float]] = {}
     failed = 0
@@ -82,8 +84,11 @@ def run(args: argparse.Namespace) -> int:
                 else:
                     failed += verdict != 'ok'
                 if collisions:
-                    bound = lower_bound(plan, k)['bound']
-                    cell += f' {bound:>6} {sched.makespan / bound:>5.2f}'
+                    bounds = lower_bound(plan, k)
+                    strict = bounds['bound']
+                    loose = max(bounds['critical_path'], bounds['work'])
+                    cell += (f' {strict:>6} {sched.makespan / strict:>5.2f}'
+                             f' {loose:>6} {sched.makespan / loose:>5.2f}')
                 row.append(f'{cell} {verdict:>6}')
             pub = PUBLISHED.get(name, ())
             row.append(f'{pub[k - 1]:>9} {pub[0] / pub[k - 1]:>5.2f}' if k <= len(pub)
