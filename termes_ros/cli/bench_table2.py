@@ -7,8 +7,8 @@ for the DAG column, ignored for the paper and ghost columns, as in the seed)
 and prints batches, makespan and speed-up beside the published 1/2/3-robot time steps. For the
 DAG column it also prints the lower bound of :func:`~termes_ros.planning.dag.lower_bound`
 (``bound``, strict) and ``max(critical path, work / K)`` (``cpb``, not strict: conflicting steps
-may overlap when physics allows) with how close the schedule comes to each. Exit code 1 if a DAG schedule fails the referee (a paper schedule that fails is
-reported as the finding it is).
+may overlap when physics allows) with how close the schedule comes to each. Exit code 1 if a
+DAG schedule fails the referee (a paper schedule that fails is reported as the finding it is).
 """
 
 from __future__ import annotations
