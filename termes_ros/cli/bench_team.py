@@ -4,8 +4,10 @@ For every robot count (default 1, 3 and 8) runs ``termes team`` (real processes 
 localhost-only DDS, the simulated driver with zero time per action) on one structure and prints
 the steps done per second of building (first claim to last report), the wall time including
 start-up and planning, and the ratio of the steps executed end to end to the steps of the
-offline schedule (1.00 when every step ran exactly once), beside the offline schedule's batches
-and makespan. Target: at least 100 steps/s with 3 agents. Exit code 1 if any run was not clean.
+offline schedule (1.00 when every step ran exactly once), beside the batches and makespan of the
+offline paper schedule (the offline DAG scheduler models collisions and is far too slow to run
+here on every count). Target: at least 100 steps/s with 3 agents. Exit code 1 if any run was not
+clean.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 
 from termes_ros.cli.team import add_team_arguments, run_team, TeamOptions
 from termes_ros.planning.planner import make_plan
-from termes_ros.planning.schedule import make_schedule
+from termes_ros.planning.schedule import make_schedule, PAPER
 from termes_ros.planning.structure import load_structure, random_structure, save_structure
 
 
@@ -43,13 +45,13 @@ def _run(args: argparse.Namespace) -> int:
               f'{"steps/s":>8} {"wall s":>7} {"executed/offline":>16} {"clean":>5}')
         clean = True
         for k in args.robots:
-            offline = make_schedule(plan, k, args.rules)
+            offline = make_schedule(plan, k, PAPER)
             summary = run_team(TeamOptions(structure, k, args.rules, args.tree, args.seed,
                                            args.search_flips, args.domain_id,
                                            timeout=args.timeout, log_dir=args.log_dir))
             ratio = summary.steps_executed / len(offline.timed) if offline.timed else 1.0
             ok = 'yes' if summary.ok else 'NO'
-            batches = len(offline.batches) if offline.batches else '-'
+            batches = len(offline.batches)
             print(f'{k:>6} {summary.steps_done:>6} {batches:>7} {offline.makespan:>8} '
                   f'{summary.build_seconds:>8.2f} {summary.steps_per_second:>8.1f} '
                   f'{summary.wall_seconds:>7.1f} {ratio:>16.2f} {ok:>5}')
