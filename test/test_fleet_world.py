@@ -7,8 +7,9 @@ import pytest
 
 from termes_ros.fleet.agent import Agent, FAILED, LocalCoordinatorLink
 from termes_ros.fleet.coordinator import Coordinator, DAG, PAPER
-from termes_ros.fleet.driver import local_world_link, perform_step, SimulatedDriver, step_actions
-from termes_ros.fleet.world import World
+from termes_ros.fleet.driver import (local_world_link, NO_ANSWER, perform_step, SimulatedDriver,
+                                     step_actions, StepOutcome)
+from termes_ros.fleet.world import Outcome, World
 from termes_ros.planning.plan import Step
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.structure import load_structure
@@ -99,3 +100,26 @@ def test_an_agent_whose_step_is_refused_reports_it_and_goes_home():
     assert agent.state.mode != FAILED and agent.state.cell is None and not agent.state.carrying
     assert coord.progress().steps_done == 0
     assert np.count_nonzero(world.heights) == 1
+
+
+def test_an_agent_that_gets_no_answer_leaves_the_step_to_reconciliation():
+    coord = Coordinator()
+    coord.load_plan(CASTLE, 1, PAPER)
+    world = _world()
+
+    class LostAnswer(SimulatedDriver):
+        """Performs the step in the world, but the answer never comes back."""
+
+        def run_step(self, step):
+            perform_step(world, 'r1', step)
+            return StepOutcome(NO_ANSWER, False, Outcome(False, NO_ANSWER, None, 0, False))
+
+    states = []
+    agent = Agent(LocalCoordinatorLink(coord, 'r1'), LostAnswer(local_world_link(world, 'r1')),
+                  states.append, sleep=lambda s: None)
+    agent.work_once()
+    assert agent.session == '' and all(s.last_step_id == -1 for s in states)
+    assert coord.progress().steps_done == 0
+    agent.work_once()
+    coord.expire_leases(lambda: world.heights.tolist())
+    assert coord.progress().steps_done == 1 and coord.progress().steps_reclaimed == 1

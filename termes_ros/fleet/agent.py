@@ -17,7 +17,7 @@ import time
 from typing import Callable, Optional, Protocol
 
 from termes_ros.fleet.coordinator import Ack, ASSIGNED, Claim, FINISHED, Registration
-from termes_ros.fleet.driver import RobotDriver
+from termes_ros.fleet.driver import NO_ANSWER, RobotDriver
 from termes_ros.fleet.world import Outcome
 from termes_ros.planning.plan import Cell, Step
 
@@ -137,9 +137,18 @@ class Agent:
         self._set(mode=WORKING, detail='', step_id=step.id, batch=batch, step_started=started)
         error, block_moved = self._perform(step)
         finished = self._clock()
+        if error == NO_ANSWER:
+            # Whether the block moved is unknown: give up the session instead of guessing, so
+            # the coordinator reconciles the step with the world when this robot registers again.
+            self._session = ''
+            self._set(mode=WAITING, detail=f'step {step.id}: {error}', step_id=NO_STEP)
+            self._sleep(self._retry)
+            return
+        done = {'last_step_id': step.id, 'last_step_started': started,
+                'last_step_finished': finished,
+                'steps_done': self.state.steps_done + 1} if block_moved else {}
         self._set(mode=IDLE if not error else FAILED, detail=error or '', step_id=NO_STEP,
-                  last_step_id=step.id, last_step_started=started, last_step_finished=finished,
-                  steps_done=self.state.steps_done + (1 if block_moved else 0))
+                  **done)
         self._report(step, block_moved, error or '')
         if error:
             self._set(mode=IDLE if self._recover(step) else FAILED)

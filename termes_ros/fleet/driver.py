@@ -27,6 +27,8 @@ from typing import Any, Callable, Optional, Protocol, Sequence
 from termes_ros.fleet.world import Outcome, World
 from termes_ros.planning.plan import ADD, Cell, Step
 
+NO_ANSWER = 'no answer from the world'
+"""The error of an action whose outcome is unknown (the request or its answer was lost)."""
 MOVE = 'move'
 LEAVE = 'leave'
 PICK_UP = 'pick_up'

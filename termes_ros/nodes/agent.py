@@ -28,8 +28,8 @@ from termes_msgs.srv import (ClaimStep, ExecuteStep, Heartbeat, RegisterRobot, R
 
 from termes_ros.fleet import coordinator as rules
 from termes_ros.fleet.agent import Agent, AgentState
-from termes_ros.fleet.driver import (LEAVE, MOVE, PICK_UP, RobotDriver, SimulatedDriver,
-                                     StepOutcome)
+from termes_ros.fleet.driver import (LEAVE, MOVE, NO_ANSWER, PICK_UP, RobotDriver,
+                                     SimulatedDriver, StepOutcome)
 from termes_ros.fleet.world import Outcome
 from termes_ros.nodes import common
 from termes_ros.nodes.convert import cell_msg, cell_of, step_msg, step_of
@@ -121,7 +121,7 @@ class RosWorldLink:
             req.cell = cell_msg(cell)
         r = self._s.call(self._s.world, req)
         if r is None:
-            return Outcome(False, 'world not answering', None, 0, False)
+            return Outcome(False, NO_ANSWER, None, 0, False)
         return Outcome(r.accepted, r.reason, cell_of(r.position) if r.on_grid else None,
                        r.height, r.carrying_block)
 
@@ -139,7 +139,7 @@ class RosWorldStep:
         r = self._s.call(self._s.world_step, ExecuteStep.Request(
             robot_id=self._id, request_id=self._request, step=step_msg(step)))
         if r is None:
-            return StepOutcome('world not answering', False, Outcome(False, '', None, 0, False))
+            return StepOutcome(NO_ANSWER, False, Outcome(False, NO_ANSWER, None, 0, False))
         return StepOutcome(r.reason if not r.accepted else None, r.block_moved,
                            Outcome(r.accepted, r.reason,
                                    cell_of(r.position) if r.on_grid else None, r.height,
