@@ -122,7 +122,7 @@ class _Timeline:
         self.write_slots: set[tuple[Cell, int]] = set()
         self.cells: set[tuple[Cell, int]] = set()
         self.moves: set = set()
-        self.touches: dict[Cell, list[tuple[int, int, Action]]] = {}
+        self.touches: dict[Cell, list[tuple[int, int, Action]]] = {}  # sorted per cell
 
     def height(self, cell: Cell, slot: int) -> int:
         """Height of ``cell`` at the start of ``slot``. O(block operations on the cell)."""
@@ -151,8 +151,7 @@ class _Timeline:
             return False
         self._write(target, slot, step.delta)
         ok = (all(self.legal(i, a, start + a.offset) for a in acts)
-              and all(self.legal(j, a, s) for s, j, a in self.touches.get(target, ())
-                      if s > slot))
+              and all(self.legal(j, a, s) for s, j, a in self._touches_after(target, slot)))
         self.writes[target].remove((slot, step.delta))
         return ok
 
@@ -169,6 +168,11 @@ class _Timeline:
             if act.kind == MOVE and (act.dst, act.src, start + act.offset) in moves:
                 return False
         return (target, slot) not in cells and (target, slot + 1) not in cells
+
+    def _touches_after(self, cell: Cell, slot: int) -> list[tuple[int, int, Action]]:
+        """The placed actions on or from ``cell`` after ``slot`` (kept sorted by slot)."""
+        touches = self.touches.get(cell, [])
+        return touches[bisect.bisect_right(touches, (slot, len(self.plan.steps))):]
 
     def _write(self, cell: Cell, slot: int, delta: int) -> None:
         self.writes.setdefault(cell, []).append((slot, delta))
@@ -187,7 +191,7 @@ class _Timeline:
                 self.write_slots.add((act.dst, slot))
             for cell in (act.src, act.dst):
                 if cell is not GROUND:
-                    self.touches.setdefault(cell, []).append((slot, i, act))
+                    bisect.insort(self.touches.setdefault(cell, []), (slot, i, act))
 
 
 def _near_entry_first(step: Step) -> list[tuple[int, Cell]]:
@@ -201,13 +205,26 @@ def _near_entry_first(step: Step) -> list[tuple[int, Cell]]:
     return sorted(on_grid, key=lambda kc: (depth[kc[1]], kc[0]))
 
 
-def _free_robot(busy: list[list[tuple[int, int]]], start: int, end: int) -> int | None:
-    """A robot with nothing to do during ``[start, end)``, or None. O(robots log steps)."""
+def _free_robot(busy: list[list[tuple[int, int]]], start: int,
+                end: int) -> tuple[int | None, int]:
+    """A robot with nothing to do during ``[start, end)``, and ``start``; if there is none, None
+    and the soonest later start at which one may be. O(robots log steps).
+
+    For each robot the first busy span that meets ``[start, end)`` still meets the window
+    shifted by less than the time to its end, so no start before the soonest of those ends can
+    find a robot free: the caller may skip to it.
+    """
+    soonest = None
     for robot, spans in enumerate(busy):
         k = bisect.bisect_left(spans, (start, start))
-        if (k == len(spans) or spans[k][0] >= end) and (k == 0 or spans[k - 1][1] <= start):
-            return robot
-    return None
+        if k and spans[k - 1][1] > start:
+            blocked_until = spans[k - 1][1]
+        elif k < len(spans) and spans[k][0] < end:
+            blocked_until = spans[k][1]
+        else:
+            return robot, start
+        soonest = blocked_until if soonest is None else min(soonest, blocked_until)
+    return None, soonest  # type: ignore[return-value]
 
 
 def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
@@ -245,12 +262,12 @@ def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
         length = duration(steps[i])
         t = max((out[p].start for p in preds[i]), default=0)
         while True:
-            robot = _free_robot(busy, t, t + length)
+            robot, free_at = _free_robot(busy, t, t + length)
             if robot is not None and timeline.fits(i, t, where, acts):
                 break
             if t > horizon:
                 raise RuntimeError(f'step {i} fits nowhere up to time {t}')
-            t += 1
+            t = t + 1 if robot is not None else free_at
         timeline.book(i, t, where, acts)
         bisect.insort(busy[robot], (t, t + length))
         out[i] = Timed(i, robot, t)
