@@ -8,7 +8,7 @@ from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 
-from termes_ros.planning.dag import dag_predecessors, lower_bound
+from termes_ros.planning.dag import _free_robot, dag_predecessors, lower_bound
 from termes_ros.cli.main import main
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan, Step, plan_from_dict, plan_to_dict, write_plan
@@ -269,6 +269,17 @@ def test_schedule_exits_1_when_the_referee_rejects_the_schedule(tmp_path, capsys
 
 
 # --- DAG rules -------------------------------------------------------------------------------
+
+def test_free_robot_or_the_soonest_start_at_which_one_may_be():
+    busy = [[(0, 10), (12, 20)], [(5, 30)]]
+    assert _free_robot(busy, 10, 12) == (0, 10)
+    assert _free_robot([[(0, 50)], [(5, 30)]], 30, 40) == (1, 30)
+    # robot 0 is busy until 20 (its gap 10..12 is too short), robot 1 until 30
+    assert _free_robot(busy, 8, 14) == (None, 10)
+    assert _free_robot(busy, 10, 14) == (None, 20)
+    # a robot whose next span starts right at the window's end is free
+    assert _free_robot([[(14, 20)]], 10, 14) == (0, 10)
+
 
 def test_dag_predecessors_of_the_ramp_plan():
     # 1 writes the cell 0 reads; 2 reads what 1 wrote and writes what 0 wrote; 3 writes (0, 0),
