@@ -44,6 +44,11 @@ class CoordinatorLink(Protocol):
                detail: str) -> Optional[Ack]:
         """Report the claimed step's outcome."""
 
+    def report_and_claim(self, session: str, request_id: int, plan_id: str, step_id: int,
+                         claim_request_id: int, wait_seconds: float
+                         ) -> Optional[tuple[Ack, Optional[Claim]]]:
+        """Report the step done and, if that is accepted, claim the next one (one exchange)."""
+
 
 @dataclass(frozen=True)
 class AgentState:
@@ -80,6 +85,7 @@ class Agent:
         self._sleep = sleep
         self._session = ''
         self._request = 0
+        self._next_claim: Optional[Claim] = None
         self.state = AgentState()
 
     @property
@@ -107,7 +113,9 @@ class Agent:
         """One round: (re)register if needed, claim, execute and report. True if a step ran."""
         if not self._session and not self._register():
             return False
-        claim = self._coord.claim(self._session, self._next_request(), self._claim_wait)
+        claim, self._next_claim = self._next_claim, None
+        if claim is None:
+            claim = self._coord.claim(self._session, self._next_request(), self._claim_wait)
         if claim is None or not claim.accepted:
             self._session = '' if claim is not None else self._session
             self._set(mode=WAITING, detail=claim.reason if claim else 'coordinator not answering')
@@ -149,9 +157,11 @@ class Agent:
                 'steps_done': self.state.steps_done + 1} if block_moved else {}
         self._set(mode=IDLE if not error else FAILED, detail=error or '', step_id=NO_STEP,
                   **done)
-        self._report(step, block_moved, error or '')
         if error:
+            self._report(step, block_moved, error)
             self._set(mode=IDLE if self._recover(step) else FAILED)
+        else:
+            self._report_and_claim(step)
 
     def _report(self, step: Step, done: bool, detail: str) -> None:
         """Report until the coordinator answers (a lost answer is retried with a new id)."""
@@ -164,6 +174,19 @@ class Agent:
                     self._set(detail=f'report of step {step.id} refused: {ack.reason}')
                 return
             self._sleep(self._retry)
+
+    def _report_and_claim(self, step: Step) -> None:
+        """Report a step done together with the next claim; its answer waits for work_once."""
+        report_id = self._next_request()
+        answer = self._coord.report_and_claim(self._session, report_id, self.state.plan_id,
+                                              step.id, self._next_request(), self._claim_wait)
+        if answer is None:
+            self._report(step, True, '')
+            return
+        ack, self._next_claim = answer
+        if not ack.accepted:
+            self._session = ''
+            self._set(detail=f'report of step {step.id} refused: {ack.reason}')
 
     def _track(self, outcome: Outcome) -> Optional[str]:
         self.state = replace(self.state, cell=outcome.cell, height=outcome.height,
@@ -212,3 +235,12 @@ class LocalCoordinatorLink:
         """See :meth:`CoordinatorLink.report`."""
         return self._coordinator.report(self._robot_id, session, request_id, step_id, done,
                                         plan_id)
+
+    def report_and_claim(self, session: str, request_id: int, plan_id: str, step_id: int,
+                         claim_request_id: int, wait_seconds: float
+                         ) -> tuple[Ack, Optional[Claim]]:
+        """See :meth:`CoordinatorLink.report_and_claim`."""
+        ack = self.report(session, request_id, plan_id, step_id, True, '')
+        if not ack.accepted:
+            return ack, None
+        return ack, self.claim(session, claim_request_id, wait_seconds)

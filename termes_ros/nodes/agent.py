@@ -102,6 +102,24 @@ class RosCoordinatorLink:
             step_id=step_id, outcome=outcome, detail=detail))
         return None if r is None else rules.Ack(r.accepted, r.reason)
 
+    def report_and_claim(self, session: str, request_id: int, plan_id: str, step_id: int,
+                         claim_request_id: int, wait_seconds: float
+                         ) -> Optional[tuple[rules.Ack, Optional[rules.Claim]]]:
+        r = self._s.call(self._s.report, ReportStep.Request(
+            robot_id=self._id, session=session, request_id=request_id, plan_id=plan_id,
+            step_id=step_id, outcome=ReportStep.Request.OUTCOME_DONE, claim_next=True,
+            claim_request_id=claim_request_id, wait_seconds=wait_seconds),
+            extra_wait=wait_seconds)
+        if r is None:
+            return None
+        claim = None
+        if r.accepted:
+            assigned = r.next_status == ClaimStep.Response.STATUS_ASSIGNED
+            claim = rules.Claim(r.next_accepted, r.next_reason,
+                                _STATUS.get(r.next_status, rules.WAIT),
+                                step_of(r.next_step) if assigned else None, r.next_batch)
+        return rules.Ack(r.accepted, r.reason), claim
+
 
 class RosWorldLink:
     """WorldLink over the world node's action service."""

@@ -156,30 +156,36 @@ class CoordinatorNode(Node):
         resp.lease_seconds = self.core.lease_seconds
         return resp
 
-    async def _on_claim(self, req: ClaimStep.Request, resp: ClaimStep.Response):
-        deadline = time.monotonic() + min(max(req.wait_seconds, 0.0), self._max_wait)
-        while ((self.core.must_wait(req.robot_id) or not self._world_ready())
+    async def _claim(self, robot_id: str, session: str, request_id: int,
+                     wait_seconds: float) -> rules.Claim:
+        """A claim, held up to ``wait_seconds`` (at most ``max_claim_wait``) while nothing is
+        ready for the robot or the world has not loaded the plan yet."""
+        deadline = time.monotonic() + min(max(wait_seconds, 0.0), self._max_wait)
+        while ((self.core.must_wait(robot_id) or not self._world_ready())
                and time.monotonic() < deadline):
-            self.core.heartbeat(req.robot_id, req.session)
+            self.core.heartbeat(robot_id, session)
             waiter = Future()
             self._waiters.append(waiter)
             await waiter
         if self.core.plan_id and not self._world_ready():
-            ack = self.core.heartbeat(req.robot_id, req.session)
-            resp.accepted, resp.request_id = ack.accepted, req.request_id
-            resp.reason = ack.reason or 'waiting for the world to load the plan'
-            resp.status, resp.plan_id = ClaimStep.Response.STATUS_WAIT, self.core.plan_id
-            return resp
-        claim = self.core.claim(req.robot_id, req.session, req.request_id)
+            ack = self.core.heartbeat(robot_id, session)
+            return rules.Claim(ack.accepted, ack.reason or 'waiting for the world to load the '
+                               'plan', rules.WAIT)
+        claim = self.core.claim(robot_id, session, request_id)
+        if claim.step is not None:
+            self._changed()
+        return claim
+
+    async def _on_claim(self, req: ClaimStep.Request, resp: ClaimStep.Response):
+        claim = await self._claim(req.robot_id, req.session, req.request_id, req.wait_seconds)
         resp.accepted, resp.reason, resp.request_id = claim.accepted, claim.reason, req.request_id
         resp.status, resp.plan_id = _STATUS[claim.status], self.core.plan_id
         resp.batch = claim.batch
         if claim.step is not None:
             resp.step = step_msg(claim.step)
-            self._changed()
         return resp
 
-    def _on_report(self, req: ReportStep.Request, resp: ReportStep.Response):
+    async def _on_report(self, req: ReportStep.Request, resp: ReportStep.Response):
         ack = self.core.report(req.robot_id, req.session, req.request_id, req.step_id,
                                req.outcome == ReportStep.Request.OUTCOME_DONE, req.plan_id)
         resp.accepted, resp.reason, resp.request_id = ack.accepted, ack.reason, req.request_id
@@ -189,6 +195,13 @@ class CoordinatorNode(Node):
         elif req.outcome != ReportStep.Request.OUTCOME_DONE:
             self.get_logger().warn(f'step {req.step_id} failed on {req.robot_id}: {req.detail}')
         self._changed()
+        if ack.accepted and req.claim_next:
+            claim = await self._claim(req.robot_id, req.session, req.claim_request_id,
+                                      req.wait_seconds)
+            resp.next_accepted, resp.next_reason = claim.accepted, claim.reason
+            resp.next_status, resp.next_batch = _STATUS[claim.status], claim.batch
+            if claim.step is not None:
+                resp.next_step = step_msg(claim.step)
         return resp
 
     # -- housekeeping -------------------------------------------------------------------
