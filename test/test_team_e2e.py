@@ -31,15 +31,17 @@ def _build(ros_env, structure: str, robots: int, rules: str, tmp_path):
     return summary
 
 
-def test_three_robots_build_the_castle_under_paper_rules(ros_env, tmp_path):
-    summary = _build(ros_env, 'castle', 3, 'paper', tmp_path)
+@pytest.mark.parametrize('rules', ['paper', 'dag'])
+def test_three_robots_build_the_castle(ros_env, tmp_path, rules):
+    summary = _build(ros_env, 'castle', 3, rules, tmp_path)
     assert summary.batches < summary.steps_total
 
 
-def test_three_robots_build_a_random_15x15_under_dag_rules(ros_env, tmp_path):
+@pytest.mark.parametrize('rules', ['paper', 'dag'])
+def test_three_robots_build_a_random_15x15(ros_env, tmp_path, rules):
     path = tmp_path / 'random15.txt'
-    save_structure(random_structure(15, 15, 4, 0.5, np.random.default_rng(7)), path)
-    _build(ros_env, str(path), 3, 'dag', tmp_path)
+    save_structure(random_structure(15, 15, 8, 0.3, np.random.default_rng(7)), path)
+    _build(ros_env, str(path), 3, rules, tmp_path)
 
 
 @pytest.mark.parametrize('rules', ['paper', 'dag'])
