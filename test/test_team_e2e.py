@@ -14,9 +14,10 @@ from termes_ros.planning.planner import make_plan
 from termes_ros.planning.structure import load_structure, random_structure, save_structure
 
 
-def _build(ros_env, structure: str, robots: int, rules: str, tmp_path):
+def _build(ros_env, structure: str, robots: int, rules: str, tmp_path, seconds: float = 0.0):
     opts = TeamOptions(structure, robots=robots, rules=rules,
-                       domain_id=int(ros_env['ROS_DOMAIN_ID']), timeout=240.0,
+                       domain_id=int(ros_env['ROS_DOMAIN_ID']), move_seconds=seconds,
+                       pickup_seconds=seconds, drop_seconds=seconds, timeout=240.0,
                        log_dir=str(tmp_path / 'logs'))
     summary = run_team(opts)
     assert summary.error == ''
@@ -49,3 +50,9 @@ def test_one_robot_executes_the_sequential_plan(ros_env, tmp_path, rules):
     summary = _build(ros_env, 'castle', 1, rules, tmp_path)
     plan = make_plan(load_structure('castle'))
     assert summary.executed_order == [s.id for s in plan.steps]
+
+
+def test_timed_robots_act_one_action_at_a_time(ros_env, tmp_path):
+    """Non-zero action times: every action is its own world request, checked on its own."""
+    summary = _build(ros_env, 'castle', 2, 'paper', tmp_path, seconds=0.0005)
+    assert summary.build_seconds > 0.0005 * summary.steps_total
