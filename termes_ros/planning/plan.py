@@ -159,7 +159,8 @@ def read_plan(path: str | Path) -> Plan:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise TermesInputError(f'plan {path} is not JSON: {exc.msg} at line {exc.lineno}') from None
+        raise TermesInputError(
+            f'plan {path} is not JSON: {exc.msg} at line {exc.lineno}') from None
     except RecursionError:
         raise TermesInputError(f'plan {path} is nested too deeply') from None
     except ValueError:  # the only other json.loads error: an integer of 4300+ digits
