@@ -155,30 +155,30 @@ def _unwrap(data: Any) -> Any:
     return data
 
 
-def _parse_json(text: str) -> Any:
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise TermesInputError(f'not JSON: {exc.msg} at line {exc.lineno}') from None
-    except (ValueError, RecursionError) as exc:
-        raise TermesInputError(f'not usable JSON: {_first_line(exc)}') from None
-    return _unwrap(data)
-
-
-def _parse_yaml(text: str) -> Any:
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise TermesInputError(f'not YAML: {_first_line(exc)}') from None
-    except (ValueError, RecursionError) as exc:
-        raise TermesInputError(f'not usable YAML: {_first_line(exc)}') from None
-    return _unwrap(data)
+def _data_reader(load: Callable[[str], Any], name: str, syntax_error: type[Exception],
+                 describe: Callable[[Any], str]) -> Callable[[str], Any]:
+    """A reader of ``name`` text by ``load``: its syntax errors told by ``describe``, other
+    load errors (huge integers, deep nesting) by their first line."""
+    def parse(text: str) -> Any:
+        try:
+            data = load(text)
+        except syntax_error as exc:
+            raise TermesInputError(f'not {name}: {describe(exc)}') from None
+        except (ValueError, RecursionError) as exc:
+            raise TermesInputError(f'not usable {name}: {_first_line(exc)}') from None
+        return _unwrap(data)
+    return parse
 
 
 def _first_line(exc: BaseException) -> str:
     lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
     line = lines[0] if lines else type(exc).__name__
     return line if len(line) <= 160 else line[:157] + '...'
+
+
+_parse_json = _data_reader(json.loads, 'JSON', json.JSONDecodeError,
+                           lambda exc: f'{exc.msg} at line {exc.lineno}')
+_parse_yaml = _data_reader(yaml.safe_load, 'YAML', yaml.YAMLError, _first_line)
 
 
 _TEXT_READERS: dict[str, Callable[[str], Any]] = {
