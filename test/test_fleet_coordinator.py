@@ -53,6 +53,18 @@ def _coordinator(plan=CASTLE, robots=3, rules=PAPER, **kwargs):
     return coord
 
 
+def _claim_for_idle(robots: dict[str, Robot], held: dict[str, int]) -> list[int]:
+    """Every robot holding no step claims one; the step ids handed out (recorded in ``held``)."""
+    claimed = []
+    for rid, robot in robots.items():
+        if rid not in held:
+            claim = robot.claim()
+            if claim.status == ASSIGNED:
+                held[rid] = claim.step.id
+                claimed.append(claim.step.id)
+    return claimed
+
+
 @pytest.mark.parametrize('rules', [PAPER, DAG])
 def test_one_robot_gets_the_plan_in_order(rules):
     coord = _coordinator(rules=rules)
@@ -73,37 +85,29 @@ def test_paper_rules_hand_out_only_the_current_batch():
     batches = paper_batches(CASTLE, 3)
     batch_of = {sid: b for b, ids in enumerate(batches) for sid in ids}
     coord = _coordinator()
-    robots = [Robot(coord, f'r{i}') for i in range(3)]
+    robots = {f'r{i}': Robot(coord, f'r{i}') for i in range(3)}
     held = {}
     while not coord.finished:
-        for robot in robots:
-            if robot.rid not in held:
-                claim = robot.claim()
-                if claim.status == ASSIGNED:
-                    held[robot.rid] = claim.step.id
+        _claim_for_idle(robots, held)
         in_flight = {batch_of[s] for s in held.values()}
         assert len(in_flight) == 1
         assert in_flight == {coord.progress().current_batch - 1}
         rid = sorted(held)[0]
-        assert next(r for r in robots if r.rid == rid).report(held.pop(rid)).accepted
+        assert robots[rid].report(held.pop(rid)).accepted
 
 
 def test_dag_rules_wait_for_predecessors():
     preds = dag_predecessors(CASTLE)
     coord = _coordinator(rules=DAG)
-    robots = [Robot(coord, f'r{i}') for i in range(3)]
+    robots = {f'r{i}': Robot(coord, f'r{i}') for i in range(3)}
     done: set[int] = set()
     held = {}
     while not coord.finished:
-        for robot in robots:
-            if robot.rid not in held:
-                claim = robot.claim()
-                if claim.status == ASSIGNED:
-                    assert set(preds[claim.step.id]) <= done
-                    held[robot.rid] = claim.step.id
+        for sid in _claim_for_idle(robots, held):
+            assert set(preds[sid]) <= done
         rid = max(held, key=lambda r: held[r])
         sid = held.pop(rid)
-        assert next(r for r in robots if r.rid == rid).report(sid).accepted
+        assert robots[rid].report(sid).accepted
         done.add(sid)
     assert done == set(range(len(CASTLE.steps)))
 
