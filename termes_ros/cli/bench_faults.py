@@ -23,17 +23,13 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass, field, replace
-import os
 from pathlib import Path
 import random
-import signal
-import subprocess
 import tempfile
 import time
-from typing import Optional
 
-from termes_ros.cli.team import (_commands, _stop, ros_environment, run_team, STATE_FINISHED,
-                                 TeamOptions)
+from termes_ros.cli.processes import observed_team, ros_environment, TeamProcesses
+from termes_ros.cli.team import node_commands, run_team, STATE_FINISHED, TeamOptions
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.structure import load_structure
 
@@ -114,53 +110,13 @@ def plan_faults(robots: int, kills: int, rng: random.Random) -> list[Fault]:
     return sorted(faults, key=lambda f: (f.share, f.delay))
 
 
-class TeamProcesses:
-    """The team's processes by name, started from ``termes team``'s command lines."""
-
-    def __init__(self, commands: dict[str, list[str]], env: dict[str, str],
-                 log_dir: Path) -> None:
-        self._commands = commands
-        self._env = env
-        self._log_dir = log_dir
-        self._starts: dict[str, int] = {}
-        self.procs: dict[str, subprocess.Popen] = {}
-        self._all: list[subprocess.Popen] = []
-
-    def start(self, name: str) -> None:
-        """Start (or restart) ``name``; each start logs to its own file."""
-        n = self._starts[name] = self._starts.get(name, 0) + 1
-        log_name = name if n == 1 else f'{name}.{n}'
-        with open(self._log_dir / f'{log_name}.log', 'w') as log:
-            proc = subprocess.Popen(self._commands[name], env=self._env, stdout=log,
-                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        self.procs[name] = proc
-        self._all.append(proc)
-
-    def kill(self, name: str) -> None:
-        """SIGKILL ``name`` (no clean shutdown: the crash the fault stands for)."""
-        proc = self.procs.pop(name)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-
-    def exited(self) -> Optional[str]:
-        """A live process that exited by itself, with its code, or None."""
-        for name, proc in self.procs.items():
-            if proc.poll() is not None:
-                return f'{name} exited with code {proc.returncode}'
-        return None
-
-    def stop(self) -> None:
-        """Stop everything still running (SIGINT, then SIGKILL)."""
-        _stop(self._all)
-
-
-def team_commands(opts: TeamOptions, joiners: int, journal: Path, lease: float
-                  ) -> dict[str, list[str]]:
+def chaos_commands(opts: TeamOptions, joiners: int, journal: Path, lease: float
+                   ) -> dict[str, list[str]]:
     """``termes team``'s command lines for ``opts`` plus ``joiners`` extra agents, with the
     coordinator journaling to ``journal`` under a ``lease`` second lease."""
-    commands = dict(_commands(opts))
+    commands = node_commands(opts)
     if joiners:
-        bigger = dict(_commands(replace(opts, robots=opts.robots + joiners)))
+        bigger = node_commands(replace(opts, robots=opts.robots + joiners))
         for i in range(opts.robots + 1, opts.robots + joiners + 1):
             commands[f'robot{i}'] = bigger[f'robot{i}']
     commands['coordinator'] = commands['coordinator'] + [
@@ -171,40 +127,28 @@ def team_commands(opts: TeamOptions, joiners: int, journal: Path, lease: float
 def run_chaos(opts: TeamOptions, faults: list[Fault], lease: float) -> FaultReport:
     """Build once under ``faults``; the report's ``baseline_seconds`` is left to the caller."""
     env = ros_environment(opts.domain_id)
-    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from termes_ros.nodes.observer import TeamObserver
-
     log_dir = Path(opts.log_dir or tempfile.mkdtemp(prefix='termes-faults-'))
     log_dir.mkdir(parents=True, exist_ok=True)
     journal = log_dir / 'journal.sqlite'
     for stale in log_dir.glob('journal.sqlite*'):
         stale.unlink()
     joiners = sum(f.what == JOIN_AGENT for f in faults)
-    commands = team_commands(opts, joiners, journal, lease)
+    commands = chaos_commands(opts, joiners, journal, lease)
     robots = [n for n in commands if n.startswith('robot')]
     initial = [n for n in commands if n not in robots[opts.robots:]]
     report = FaultReport()
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    observer = TeamObserver(robots, context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(observer)
-    team = TeamProcesses(commands, env, log_dir)
-    start = time.monotonic()
-    try:
-        for name in initial:
-            team.start(name)
-        report.error = _drive(opts, observer, executor, team, faults, report, start)
-        _settle(observer, executor)
-        report.wall_seconds = time.monotonic() - start
-    finally:
-        team.stop()
-        _account(report, observer)
-        executor.shutdown()
-        observer.destroy_node()
-        rclpy.try_shutdown(context=context)
+    with observed_team(robots, env) as (observer, executor):
+        team = TeamProcesses(commands, env, log_dir)
+        start = time.monotonic()
+        try:
+            for name in initial:
+                team.start(name)
+            report.error = _drive(opts, observer, executor, team, faults, report, start)
+            _settle(observer, executor)
+            report.wall_seconds = time.monotonic() - start
+        finally:
+            team.stop()
+            _account(report, observer)
     if report.error:
         report.error += f' (logs in {log_dir})'
     return report
@@ -250,9 +194,9 @@ def _drive(opts: TeamOptions, observer, executor, team: TeamProcesses, faults: l
         if (progress is not None and progress.state == STATE_FINISHED and not waiting
                 and not timeline):
             return ''
-        problem = team.exited()
-        if problem:
-            return problem
+        exited = team.exited()
+        if exited is not None:
+            return f'{exited[0]} exited with code {exited[1]}'
         if now - start > opts.timeout:
             return f'timed out after {opts.timeout:.0f} s'
 

@@ -13,15 +13,13 @@ from __future__ import annotations
 import argparse
 from dataclasses import asdict, dataclass, field
 import json
-import os
 from pathlib import Path
-import signal
-import subprocess
 import sys
 import tempfile
 import time
 from typing import Callable, Optional
 
+from termes_ros.cli.processes import node_command, observed_team, ros_environment, TeamProcesses
 from termes_ros.fleet.coordinator import RULES
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.structure import load_structure
@@ -83,51 +81,20 @@ class TeamSummary:
         return self.steps_done / self.build_seconds if self.build_seconds > 0 else 0.0
 
 
-def ros_environment(domain_id: int) -> dict[str, str]:
-    """This process's environment made localhost-only on ``domain_id``."""
-    if not 0 <= domain_id <= 232:
-        raise TermesInputError(f'ROS domain id must be in 0..232, got {domain_id}')
-    env = dict(os.environ)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_DOMAIN_ID'] = str(domain_id)
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
-
-
-def _commands(opts: TeamOptions) -> list[tuple[str, list[str]]]:
-    """(log name, command line) of every process of the team."""
-    def node(name: str, *params: str, ns: str = '') -> list[str]:
-        cmd = [sys.executable, '-m', f'termes_ros.nodes.{name}', '--ros-args']
-        if ns:
-            cmd += ['-r', f'__ns:=/{ns}']
-        for p in params:
-            cmd += ['-p', p]
-        return cmd
-    out = [('world', node('world')), ('coordinator', node('coordinator')),
-           ('planner', node('planner', f'structure:={opts.structure}', f'tree:={opts.tree}',
-                            f'seed:={opts.seed}', f'search_flips:={opts.search_flips}',
-                            f'robots:={opts.robots}', f'rules:={opts.rules}'))]
+def node_commands(opts: TeamOptions) -> dict[str, list[str]]:
+    """The command line of every process of the team by log name, in start order."""
+    out = {'world': node_command('world'), 'coordinator': node_command('coordinator'),
+           'planner': node_command('planner', f'structure:={opts.structure}',
+                                   f'tree:={opts.tree}', f'seed:={opts.seed}',
+                                   f'search_flips:={opts.search_flips}',
+                                   f'robots:={opts.robots}', f'rules:={opts.rules}')}
     for i in range(1, opts.robots + 1):
-        out.append((f'robot{i}', node('agent', f'robot_id:=robot{i}',
-                                      f'move_seconds:={float(opts.move_seconds)}',
-                                      f'pickup_seconds:={float(opts.pickup_seconds)}',
-                                      f'drop_seconds:={float(opts.drop_seconds)}',
-                                      ns=f'robot{i}')))
+        out[f'robot{i}'] = node_command('agent', f'robot_id:=robot{i}',
+                                        f'move_seconds:={float(opts.move_seconds)}',
+                                        f'pickup_seconds:={float(opts.pickup_seconds)}',
+                                        f'drop_seconds:={float(opts.drop_seconds)}',
+                                        ns=f'robot{i}')
     return out
-
-
-def _stop(procs: list[subprocess.Popen]) -> None:
-    """SIGINT every child (the nodes' shutdown idiom), then kill what is left after 5 s."""
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    deadline = time.monotonic() + 5.0
-    for p in procs:
-        try:
-            p.wait(timeout=max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
 
 
 def run_team(opts: TeamOptions, on_progress: Callable[[object], None] = lambda p: None
@@ -139,51 +106,39 @@ def run_team(opts: TeamOptions, on_progress: Callable[[object], None] = lambda p
     if opts.robots < 1:
         raise TermesInputError(f'robot count must be at least 1, got {opts.robots}')
     env = ros_environment(opts.domain_id)
-    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from termes_ros.nodes.observer import TeamObserver
-
-    log_dir = Path(opts.log_dir or tempfile.mkdtemp(prefix='termes-team-'))
-    log_dir.mkdir(parents=True, exist_ok=True)
-    summary = TeamSummary(opts.structure, opts.robots, opts.rules)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    observer = TeamObserver([f'robot{i}' for i in range(1, opts.robots + 1)], context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(observer)
-    procs: list[subprocess.Popen] = []
-    start = time.monotonic()
-    try:
-        for name, cmd in _commands(opts):
-            with open(log_dir / f'{name}.log', 'w') as log:
-                procs.append(subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                              stdin=subprocess.DEVNULL))
-        summary.error = _watch(opts, observer, executor, procs, start, log_dir, on_progress)
-        _settle(observer, executor)
-    finally:
-        _stop(procs)
-        _fill(summary, observer, time.monotonic() - start)
-        executor.shutdown()
-        observer.destroy_node()
-        rclpy.try_shutdown(context=context)
+    robot_ids = [f'robot{i}' for i in range(1, opts.robots + 1)]
+    with observed_team(robot_ids, env) as (observer, executor):
+        log_dir = Path(opts.log_dir or tempfile.mkdtemp(prefix='termes-team-'))
+        log_dir.mkdir(parents=True, exist_ok=True)
+        summary = TeamSummary(opts.structure, opts.robots, opts.rules)
+        commands = node_commands(opts)
+        team = TeamProcesses(commands, env, log_dir)
+        start = time.monotonic()
+        try:
+            for name in commands:
+                team.start(name)
+            summary.error = _watch(opts, observer, executor, team, start, log_dir, on_progress)
+            _settle(observer, executor)
+        finally:
+            team.stop()
+            _fill(summary, observer, time.monotonic() - start)
     return summary
 
 
-def _watch(opts: TeamOptions, observer, executor, procs, start: float, log_dir: Path,
-           on_progress) -> str:
+def _watch(opts: TeamOptions, observer, executor, team: TeamProcesses, start: float,
+           log_dir: Path, on_progress) -> str:
     """Spin until the coordinator reports the build finished; '' or what went wrong."""
-    names = [name for name, _ in _commands(opts)]
     while True:
         executor.spin_once(timeout_sec=0.1)
         if observer.progress is not None:
             on_progress(observer.progress)
             if observer.progress.state == STATE_FINISHED:
                 return ''
-        for name, p in zip(names, procs):
-            if p.poll() is not None:
-                tail = (log_dir / f'{name}.log').read_text().strip().splitlines()[-3:]
-                return f'{name} exited with code {p.returncode}: ' + ' | '.join(tail)
+        exited = team.exited()
+        if exited is not None:
+            name, code = exited
+            tail = team.log_path(name).read_text().strip().splitlines()[-3:]
+            return f'{name} exited with code {code}: ' + ' | '.join(tail)
         if time.monotonic() - start > opts.timeout:
             return f'timed out after {opts.timeout:.0f} s (logs in {log_dir})'
 

@@ -1,0 +1,127 @@
+"""Process control shared by ``termes team`` and ``termes bench faults``.
+
+A team is a set of named OS processes (the nodes) on localhost-only DDS: this module makes that
+environment, the nodes' command lines and their logged processes, stops them, and opens the
+in-process :class:`~termes_ros.nodes.observer.TeamObserver` that watches them.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+from typing import Any, Iterator, Optional, Sequence
+
+from termes_ros.planning.errors import TermesInputError
+
+STOP_GRACE_SECONDS = 5.0
+"""How long stopped children get to exit after SIGINT before they are killed."""
+
+
+def ros_environment(domain_id: int) -> dict[str, str]:
+    """This process's environment made localhost-only on ``domain_id``."""
+    if not 0 <= domain_id <= 232:
+        raise TermesInputError(f'ROS domain id must be in 0..232, got {domain_id}')
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def node_command(name: str, *params: str, ns: str = '') -> list[str]:
+    """The command line of node ``termes_ros.nodes.<name>`` with ``-p`` parameters ``params``
+    (``key:=value``) under namespace ``/ns`` when given."""
+    cmd = [sys.executable, '-m', f'termes_ros.nodes.{name}', '--ros-args']
+    if ns:
+        cmd += ['-r', f'__ns:=/{ns}']
+    for p in params:
+        cmd += ['-p', p]
+    return cmd
+
+
+def stop_processes(procs: Sequence[subprocess.Popen]) -> None:
+    """SIGINT every child (the nodes' shutdown idiom), then kill what is left after 5 s."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + STOP_GRACE_SECONDS
+    for p in procs:
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+class TeamProcesses:
+    """A team's processes by name, each started from its command line with its own log file."""
+
+    def __init__(self, commands: dict[str, list[str]], env: dict[str, str],
+                 log_dir: Path) -> None:
+        self._commands = commands
+        self._env = env
+        self._log_dir = log_dir
+        self._starts: dict[str, int] = {}
+        self.procs: dict[str, subprocess.Popen] = {}
+        self._all: list[subprocess.Popen] = []
+
+    def log_path(self, name: str) -> Path:
+        """The log of ``name``'s latest start (``name.log``, then ``name.2.log`` ...)."""
+        n = self._starts.get(name, 1)
+        return self._log_dir / (f'{name}.log' if n == 1 else f'{name}.{n}.log')
+
+    def start(self, name: str) -> None:
+        """Start (or restart) ``name``; each start logs to its own file."""
+        self._starts[name] = self._starts.get(name, 0) + 1
+        with open(self.log_path(name), 'w') as log:
+            proc = subprocess.Popen(self._commands[name], env=self._env, stdout=log,
+                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        self.procs[name] = proc
+        self._all.append(proc)
+
+    def kill(self, name: str) -> None:
+        """SIGKILL ``name`` (no clean shutdown: the crash a fault stands for)."""
+        proc = self.procs.pop(name)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+
+    def exited(self) -> Optional[tuple[str, int]]:
+        """The first live process (in start order) that exited by itself and its code, or
+        None."""
+        for name, proc in self.procs.items():
+            if proc.poll() is not None:
+                return name, proc.returncode
+        return None
+
+    def stop(self) -> None:
+        """Stop everything ever started that still runs (SIGINT, then SIGKILL)."""
+        stop_processes(self._all)
+
+
+@contextmanager
+def observed_team(robot_ids: Sequence[str], env: dict[str, str]
+                  ) -> Iterator[tuple[Any, Any]]:
+    """``(observer, executor)``: a :class:`~termes_ros.nodes.observer.TeamObserver` of
+    ``robot_ids`` in an rclpy context of its own, this process first joining the localhost-only
+    domain of ``env`` (from :func:`ros_environment`); all shut down on exit."""
+    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from termes_ros.nodes.observer import TeamObserver
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    observer = TeamObserver(list(robot_ids), context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(observer)
+    try:
+        yield observer, executor
+    finally:
+        executor.shutdown()
+        observer.destroy_node()
+        rclpy.try_shutdown(context=context)
