@@ -47,6 +47,34 @@ def test_incremental_score_equals_full_recomputation_after_every_flip(entries, s
 
 
 @pytest.mark.parametrize('entries', ['corner', 'border'])
+@pytest.mark.parametrize('seed', [0, 1])
+def test_every_cycle_candidate_scores_its_full_recomputation(entries, seed):
+    # the candidates of one cycle share the climb above the cycle's top: each delta must still
+    # be the full score of its own tree, and scoring must leave the state as it was
+    ws = Workspace(random_structure(7, 7, 6, 0.4, np.random.default_rng(seed)))
+    state = TreeSearchState(ws, build_tree(ws, 'mst', seed=seed), entries)
+    rng = random.Random(seed)
+    cycles = 0
+    while cycles < 20:
+        u, v = state.edges[rng.randrange(len(state.edges))]
+        if (u, v) in state.in_tree:
+            continue
+        a, b = state.tree_paths(u, v)
+        before, plans = state.score, list(state.plans)
+        moves = state.cycle_moves(u, v, a, b)
+        assert state.score == before and state.plans == plans
+        assert len(moves) == len(a) + len(b)
+        for path, hang, _, delta in moves:
+            parent = list(state.parent)
+            for y, p in zip(path, [hang] + path[:-1]):
+                parent[y] = p
+            assert TreeDP(ws.target_flat, parent, state.dp.root).score == before + delta
+        path, hang, _, _ = moves[rng.randrange(len(moves))]
+        state.flip(path, hang)
+        cycles += 1
+
+
+@pytest.mark.parametrize('entries', ['corner', 'border'])
 def test_search_returns_a_legal_tree_no_worse_than_the_seed(entries):
     ws = small_ws(5)
     seed_tree = build_tree(ws, 'rbr')

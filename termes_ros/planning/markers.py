@@ -64,15 +64,15 @@ def relay_plan(child: int, kid: NodePlan) -> NodePlan | None:
     """The plan of an empty cell whose only busy child never rises above 1, or None.
 
     Such a node stays at 0 (cost 0) and passes its child's activity through; the result is
-    what :func:`solve_node` computes, in O(K), and O(1) along a chain of such nodes (the demands
-    list is shared). Long chains of empty cells are common (padding, depth-first trees), so
-    this is the local search's most frequent solve.
+    what :func:`solve_node` computes, in O(K), and O(1) along a chain of such nodes (the
+    markers and demands lists are shared). Long chains of empty cells are common (padding,
+    depth-first trees), so this is the local search's most frequent solve.
     """
-    req = kid.req
-    if not kid.relay:
-        if any(r is not None and r[1] > 0 for r in req):
-            return None
-        req = [None if r is None else (0, -1, 1 if r[3] >= 2 else INF, r[3]) for r in req]
+    if kid.relay:
+        return NodePlan(kid.m, kid.req, 0, [(child, 0)], relay=True)
+    if any(r is not None and r[1] > 0 for r in kid.req):
+        return None
+    req = [None if r is None else (0, -1, 1 if r[3] >= 2 else INF, r[3]) for r in kid.req]
     return NodePlan(_zeros(len(req)), req, 0, [(child, 0)], relay=True)
 
 
@@ -347,11 +347,18 @@ class TreeDP:
         interned, so equal demands are one object and a re-solve with unchanged inputs (an
         undone flip, a candidate whose subtree ends up as before) is a dictionary look-up. A
         memo entry holds its children's demands, so their ids cannot be reused while it lives.
+        The most frequent solves skip the memo: an idle empty cell (None) and an empty cell
+        relaying a relay (O(1), see :func:`relay_plan`).
         """
         plans = self.plans
         kids = [(c, plans[c]) for c in self.children[v] if plans[c] is not None]
         if v == self.ground:
             return ground_plan(kids)
+        if self.target[v] == 0 and len(kids) <= 1:
+            if not kids:
+                return None
+            if kids[0][1].relay:
+                return relay_plan(*kids[0])
         p = self.parent[v]
         cap = 1 if p < 0 or p == self.ground else self.cap
         kids.sort()

@@ -127,12 +127,14 @@ class TreeSearchState:
             parent[y] = p
             children[p].append(y)
 
-    def _apply(self, path: list[int], v: int) -> tuple[int, list, list[int]]:
+    def _apply(self, path: list[int], v: int,
+               above: tuple[int, dict] | None = None) -> tuple[int, list, list[int]]:
         """Re-hang ``path[-1]``'s subtree from ``path[0]`` onto ``v`` and re-solve what changed.
 
-        Returns the score change, the plan undo log and the old parents of ``path``.
+        Returns the score change, the plan undo log and the old parents of ``path``. ``above``
+        is ``(top, cache)`` of :meth:`_climb`. O(len(path) + climbed nodes) node solves.
         """
-        parent, plans, dp, depth = self.parent, self.plans, self.dp, self.depth
+        parent, plans, dp = self.parent, self.plans, self.dp
         old_parents = [parent[y] for y in path]
         px = old_parents[-1]
         self._reparent(path, [v] + path[:-1])
@@ -143,12 +145,30 @@ class TreeSearchState:
             new = plans[y] = dp.solve(y)
             log.append((y, old))
             delta += (0 if new is None else new.cost) - (0 if old is None else old.cost)
-        pending = {v, px}
+        delta += self._climb({v, px}, log, above)
+        dp.score += delta
+        return delta, log, old_parents
+
+    def _climb(self, pending: set[int], log: list, above: tuple[int, dict] | None) -> int:
+        """Re-solve ``pending`` (one or two nodes) and their ancestors deepest first while
+        demands change.
+
+        Returns the change of the nodes' costs and logs their old plans. With ``above =
+        (top, cache)``, where ``top`` is an ancestor of every pending node whose parent's
+        subtree is otherwise fixed, the change above ``top`` depends only on ``top``'s new
+        demands: ``cache`` maps them (by identity, the entry holding them alive) to it, so the
+        candidates of one cycle climb from their common top once per distinct demands, not
+        once each (the plans above ``top`` are then left as they were: scoring only).
+        O(climbed nodes) node solves.
+        """
+        parent, plans, dp, depth = self.parent, self.plans, self.dp, self.depth
+        delta = 0
         while pending:
             if len(pending) == 1:
                 y = pending.pop()
             else:
-                y = max(pending, key=depth.__getitem__)
+                p, q = pending
+                y = p if depth[p] >= depth[q] else q
                 pending.discard(y)
             old = plans[y]
             new = plans[y] = dp.solve(y)
@@ -160,10 +180,17 @@ class TreeSearchState:
                 changed = old is None or (new.req is not old.req and new.req != old.req)
             if old is not None:
                 delta -= old.cost
-            if changed and parent[y] >= 0:
+            if not changed or parent[y] < 0:
+                continue
+            if above is None or y != above[0]:
                 pending.add(parent[y])
-        dp.score += delta
-        return delta, log, old_parents
+                continue
+            req = None if new is None else new.req
+            hit = above[1].get(id(req))
+            if hit is None:
+                hit = above[1][id(req)] = (req, self._climb({parent[y]}, log, None))
+            delta += hit[1]
+        return delta
 
     def _undo(self, path: list[int], delta: int, log: list, old_parents: list[int]) -> None:
         plans = self.plans
@@ -172,19 +199,37 @@ class TreeSearchState:
         self.dp.score -= delta
         self._reparent(path, old_parents)
 
-    @staticmethod
-    def _flip_path(u: int, v: int, a: list[int], b: list[int],
-                   x: int, side_a: bool) -> tuple[list[int], int]:
-        """Path from the new attachment point to ``x`` and the node it hangs from."""
-        if side_a:
-            return a[:a.index(x) + 1], v
-        return b[:b.index(x) + 1], u
+    def flip_delta(self, path: list[int], hang: int,
+                   above: tuple[int, dict] | None = None) -> int:
+        """Score change of re-hanging ``path[-1]``'s subtree via ``path[0]`` onto ``hang``.
 
-    def flip_delta(self, path: list[int], hang: int) -> int:
-        """Score change of re-hanging ``path[-1]``'s subtree via ``path[0]`` onto ``hang``."""
-        delta, log, old_parents = self._apply(path, hang)
+        The state is left as it was; ``above`` as in :meth:`_climb`.
+        """
+        delta, log, old_parents = self._apply(path, hang, above)
         self._undo(path, delta, log, old_parents)
         return delta
+
+    def cycle_moves(self, u: int, v: int, a: list[int],
+                    b: list[int]) -> list[tuple[list[int], int, tuple[int, int], int]]:
+        """Every flip adding the non-tree edge ``(u, v)``, scored: ``(path, hang, removed
+        edge, score change)`` for each tree edge of the cycle, side ``a`` first.
+
+        ``a``, ``b`` are :meth:`tree_paths` ``(u, v)``. Each candidate re-solves its reversed
+        path and climbs to the cycle's top (the paths' common ancestor); the climb above the
+        top is shared by the candidates that give the top the same demands (see
+        :meth:`_climb`). O(cycle length * (cycle length + climb)) node solves, plus one climb
+        above the top per distinct top demands.
+        """
+        parent = self.parent
+        top = parent[a[-1]] if a else parent[b[-1]]
+        above: tuple[int, dict] = (top, {})
+        moves = []
+        for side, hang in ((a, v), (b, u)):
+            for i, x in enumerate(side):
+                path = side[:i + 1]
+                delta = self.flip_delta(path, hang, above)
+                moves.append((path, hang, (min(x, parent[x]), max(x, parent[x])), delta))
+        return moves
 
     def flip(self, path: list[int], hang: int) -> None:
         """Commit the flip (see :meth:`flip_delta`), updating tree edges and depths."""
@@ -237,17 +282,9 @@ def local_search(ws: Workspace, tree: RootedTree, max_flips: int, cycle_filter: 
         a, b = state.tree_paths(u, v)
         if cycle_filter is not None and len(a) + len(b) >= cycle_filter:
             continue
-        improved, equal, moves = [], [], []
-        for side_a, side in ((True, a), (False, b)):
-            for x in side:
-                path, hang = state._flip_path(u, v, a, b, x, side_a)
-                key = (min(x, state.parent[x]), max(x, state.parent[x]))
-                delta = state.flip_delta(path, hang)
-                moves.append((path, hang, key))
-                if delta < 0:
-                    improved.append(len(moves) - 1)
-                elif delta == 0:
-                    equal.append(len(moves) - 1)
+        moves = state.cycle_moves(u, v, a, b)
+        improved = [i for i, move in enumerate(moves) if move[3] < 0]
+        equal = [i for i, move in enumerate(moves) if move[3] == 0]
         if improved:
             pick = rng.choice(improved)
         elif equal:
@@ -257,7 +294,7 @@ def local_search(ws: Workspace, tree: RootedTree, max_flips: int, cycle_filter: 
             pick = rng.randrange(len(moves))
         else:
             continue
-        path, hang, key = moves[pick]
+        path, hang, key, _ = moves[pick]
         state.flip(path, hang)
         score = state.score
         last_used[(min(u, v), max(u, v))] = last_used[key] = flips
