@@ -11,6 +11,7 @@ import argparse
 import time
 
 from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.expand import LEVEL, ORDERS
 from termes_ros.planning.plan import Plan, write_plan
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.search import ProgressBar, add_search_arguments, search_options
@@ -40,12 +41,16 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
                         help='rings of zeros around the structure (default: its max height)')
     parser.add_argument('--seed', type=bounded_int(0), default=0, metavar='S',
                         help='seed of every random choice (default: 0)')
+    parser.add_argument('--order', choices=ORDERS, default=LEVEL,
+                        help='step order within a wave: level by level, or depth-first '
+                        '(same steps; default: level)')
     add_search_arguments(parser)
 
 
 def planner_options(args: argparse.Namespace) -> dict:
     """The ``make_plan`` keyword arguments the parsed flags ask for."""
-    return {'tree': args.tree, 'pad': args.pad, 'seed': args.seed, **search_options(args)}
+    return {'tree': args.tree, 'pad': args.pad, 'seed': args.seed, 'order': args.order,
+            **search_options(args)}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Callable
 
-from termes_ros.planning.expand import expand_steps
+from termes_ros.planning.expand import LEVEL, expand_steps
 from termes_ros.planning.markers import TreeDP
 from termes_ros.planning.plan import Plan
 from termes_ros.planning.search import local_search
@@ -15,14 +15,17 @@ from termes_ros.planning.trees import RootedTree, build_tree
 from termes_ros.planning.workspace import Workspace
 
 
-def plan_on_tree(ws: Workspace, tree: RootedTree, extra: dict | None = None) -> Plan:
+def plan_on_tree(ws: Workspace, tree: RootedTree, extra: dict | None = None,
+                 order: str = LEVEL) -> Plan:
     """The plan the marker DP gives on ``tree`` (score == number of steps).
+
+    ``order`` is the step order within a wave (:func:`~termes_ros.planning.expand.expand_steps`).
 
     ``tree`` spans the grid, or the grid plus the virtual ground node ``ws.n`` as its root (a
     forest whose entries are the ground's children).
     """
     dp = TreeDP(ws.target_flat, tree.parent, tree.root)
-    steps = expand_steps(ws, tree, dp.global_markers())
+    steps = expand_steps(ws, tree, dp.global_markers(), order)
     if len(steps) != dp.score:
         raise AssertionError(f'tree score {dp.score} != {len(steps)} steps')
     parent = [ws.cell_of(v) + ws.cell_of(p)
@@ -35,7 +38,7 @@ def plan_on_tree(ws: Workspace, tree: RootedTree, extra: dict | None = None) -> 
 def make_plan(structure: object, tree: str = 'mst', pad: int | None = None, seed: int = 0,
               root: tuple[int, int] | None = None, search_flips: int = 0,
               cycle_filter: int | None = None, entries: str = 'corner',
-              return_best: bool = True,
+              return_best: bool = True, order: str = LEVEL,
               progress: Callable[[int, int, int], None] | None = None) -> Plan:
     """Plan the construction of ``structure`` (a matrix of heights) on a ``tree`` of one kind.
 
@@ -44,11 +47,12 @@ def make_plan(structure: object, tree: str = 'mst', pad: int | None = None, seed
     corner), every random choice comes from ``seed``. With ``search_flips`` > 0 the tree is
     improved by local search (:func:`~termes_ros.planning.search.local_search`, with
     ``cycle_filter``, ``entries`` 'corner' or 'border', ``return_best``, ``progress``).
-    TermesInputError on bad input.
+    ``order`` ('level' or 'depth') is the step order within a wave, recorded in the plan's
+    extra key ``order``. TermesInputError on bad input.
     """
     ws = Workspace(structure, pad)
     rooted = build_tree(ws, tree, seed=seed, root=root)
-    extra: dict = {'tree': tree, 'seed': seed}
+    extra: dict = {'tree': tree, 'seed': seed, 'order': order}
     if search_flips or entries != 'corner':
         result = local_search(ws, rooted, search_flips, cycle_filter=cycle_filter, seed=seed,
                               entries=entries, return_best=return_best, progress=progress)
@@ -57,4 +61,4 @@ def make_plan(structure: object, tree: str = 'mst', pad: int | None = None, seed
                            'entries': entries, 'initial_score': result.initial_score,
                            'best_score': result.best_score, 'final_score': result.final_score,
                            'seconds': round(result.seconds, 3)}
-    return plan_on_tree(ws, rooted, extra=extra)
+    return plan_on_tree(ws, rooted, extra=extra, order=order)
