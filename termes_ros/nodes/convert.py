@@ -9,7 +9,7 @@ from termes_msgs.msg import HeightMap, Plan as PlanMsg, PlanStats, Step as StepM
 from termes_msgs.msg import TreeEdge
 
 from termes_ros.planning.errors import TermesInputError
-from termes_ros.planning.plan import ADD, Cell, Plan, REMOVE, Step
+from termes_ros.planning.plan import ADD, Cell, Plan, plan_id, REMOVE, Step
 
 
 def cell_msg(cell: Sequence[int]) -> CellMsg:
@@ -91,6 +91,15 @@ def plan_of(msg: PlanMsg) -> Plan:
     parent = [cell_of(e.child) + cell_of(e.parent) for e in msg.tree_edges]
     return Plan(matrix_of(msg.structure), msg.pad, target, cells[:len(msg.entries)], parent,
                 [step_of(s) for s in msg.steps], msg.stats.score, {'tree': msg.tree})
+
+
+def verified_plan_of(msg: PlanMsg) -> Plan:
+    """:func:`plan_of`, also refusing (TermesInputError) a plan whose content does not hash to
+    its ``plan_id``: what the world and the coordinator adopt."""
+    plan = plan_of(msg)
+    if plan_id(plan) != msg.plan_id:
+        raise TermesInputError(f'its content hashes to {plan_id(plan)}')
+    return plan
 
 
 def batch_msg(plan_id: str, index: int, count: int, steps: Sequence[Step],

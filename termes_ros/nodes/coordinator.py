@@ -28,9 +28,8 @@ from termes_msgs.srv import (ClaimStep, Heartbeat, RegisterRobot, ReportStep, Re
 from termes_ros.fleet import coordinator as rules
 from termes_ros.fleet.journal import Journal
 from termes_ros.nodes import common
-from termes_ros.nodes.convert import matrix_of, plan_of, step_msg
+from termes_ros.nodes.convert import matrix_of, step_msg, verified_plan_of
 from termes_ros.planning.errors import TermesInputError
-from termes_ros.planning.plan import plan_id
 
 _STATUS = {rules.ASSIGNED: ClaimStep.Response.STATUS_ASSIGNED,
            rules.WAIT: ClaimStep.Response.STATUS_WAIT,
@@ -88,13 +87,9 @@ class CoordinatorNode(Node):
 
     def _on_plan(self, msg: PlanMsg) -> None:
         try:
-            plan = plan_of(msg)
+            plan = verified_plan_of(msg)
         except TermesInputError as exc:
             self.get_logger().error(f'plan {msg.plan_id} refused: {exc}')
-            return
-        if plan_id(plan) != msg.plan_id:
-            self.get_logger().error(f'plan {msg.plan_id} refused: its content hashes to '
-                                    f'{plan_id(plan)}')
             return
         ack = self.core.load_plan(plan, msg.robots, msg.rules, reset=self._auto_reset)
         if ack.accepted:

@@ -25,10 +25,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 from termes_ros.fleet.driver import perform_step
 from termes_ros.fleet.world import Outcome, World
 from termes_ros.nodes import common
-from termes_ros.nodes.convert import (cell_msg, cell_of, height_map, matrix_of, plan_of,
-                                      step_of)
+from termes_ros.nodes.convert import (cell_msg, cell_of, height_map, matrix_of, step_of,
+                                      verified_plan_of)
 from termes_ros.planning.errors import TermesInputError
-from termes_ros.planning.plan import plan_id
 
 STATE_PERIOD = 1.0
 """Seconds between world states when nothing changes (their stamps tell how fresh heights are)."""
@@ -73,13 +72,9 @@ class WorldNode(Node):
         if msg.plan_id == self._plan_id:
             return
         try:
-            plan = plan_of(msg)
+            verified_plan_of(msg)
         except TermesInputError as exc:
             self.get_logger().error(f'plan {msg.plan_id} ignored: {exc}')
-            return
-        if plan_id(plan) != msg.plan_id:
-            self.get_logger().error(f'plan {msg.plan_id} ignored: its content hashes to '
-                                    f'{plan_id(plan)}')
             return
         if self.world is not None and (self.world.heights.any() or any(
                 b.cell is not None for b in self.world.robots.values())):
