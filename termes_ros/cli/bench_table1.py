@@ -16,12 +16,10 @@ import json
 from multiprocessing import Pool
 from pathlib import Path
 
-from termes_ros.cli.bench_trees import EMPTY, PUBLISHED, SEED_TREES, instances, mean_std, \
-    positive_int
-from termes_ros.planning.errors import TermesInputError
+from termes_ros.cli.bench_trees import (add_instance_arguments, check_plan, EMPTY, instances,
+                                        mean_std, positive_int, PUBLISHED, SEED_TREES)
 from termes_ros.planning.planner import plan_on_tree
 from termes_ros.planning.search import ENTRIES, local_search
-from termes_ros.planning.simulate import simulate
 from termes_ros.planning.trees import build_tree
 from termes_ros.planning.workspace import Workspace
 
@@ -45,9 +43,7 @@ def run_one(task: tuple) -> dict:
                        history=result.history[::step] + [result.best_score],
                        history_step=step, entries=0)
         plan = plan_on_tree(ws, t)
-        check = simulate(plan)
-        if not check.ok:
-            raise TermesInputError(f'{kind} plan ({label}) failed the simulator: {check.error}')
+        check_plan(plan, f'{kind} plan ({label})')
         row[f'{label}_steps'] = len(plan.steps)
         if label == 'search':
             row['entries'] = len(plan.entries)
@@ -134,12 +130,10 @@ def run(args: argparse.Namespace) -> int:
 def register(benches: argparse._SubParsersAction) -> None:
     """Add ``termes bench table1``."""
     parser = benches.add_parser('table1', help='seed trees with and without local search')
-    parser.add_argument('--instances', type=positive_int, default=100,
-                        help='random structures per emptiness (default 100)')
+    add_instance_arguments(parser, 'instance and search seed (0)')
     parser.add_argument('--flips', type=int, default=10000, help='flips per search (10000)')
     parser.add_argument('--workers', type=positive_int, default=2,
                         help='worker processes (default 2)')
-    parser.add_argument('--seed', type=int, default=0, help='instance and search seed (0)')
     parser.add_argument('--cycle-filter', type=int, default=None, metavar='C',
                         help='cycle length filter of the search (default: none)')
     parser.add_argument('--entries', choices=ENTRIES, default='corner',

@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.plan import Plan
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.simulate import simulate
 from termes_ros.planning.structure import random_structure
@@ -52,6 +53,20 @@ def positive_int(text: str) -> int:
     return value
 
 
+def check_plan(plan: Plan, what: str) -> None:
+    """Refuse (TermesInputError) a benchmark plan that fails the simulator; ``what`` names it."""
+    result = simulate(plan)
+    if not result.ok:
+        raise TermesInputError(f'{what} failed the simulator: {result.error}')
+
+
+def add_instance_arguments(parser: argparse.ArgumentParser, seed_help: str) -> None:
+    """``--instances`` and ``--seed``: which random structures a Table 1 benchmark plans."""
+    parser.add_argument('--instances', type=positive_int, default=100,
+                        help='random structures per emptiness (default 100)')
+    parser.add_argument('--seed', type=int, default=0, help=seed_help)
+
+
 def run(args: argparse.Namespace) -> int:
     """Plan, validate and print the table; exit code 1 if any plan fails the simulator."""
     print(f'{"%empty":>6} {"tree":>5} {"steps mean":>10} {"(std)":>9} '
@@ -66,9 +81,7 @@ def run(args: argparse.Namespace) -> int:
                 plan = make_plan(structure, tree=kind, seed=args.seed)
                 if kind == 'mst':
                     mst_times.append(time.perf_counter() - start)
-                result = simulate(plan)
-                if not result.ok:
-                    raise TermesInputError(f'{kind} plan failed the simulator: {result.error}')
+                check_plan(plan, f'{kind} plan')
                 steps.append(len(plan.steps))
             mean, std = mean_std(steps)
             (pub, pub_std), _ = PUBLISHED[p_empty, kind]
@@ -82,7 +95,5 @@ def run(args: argparse.Namespace) -> int:
 def register(benches: argparse._SubParsersAction) -> None:
     """Add ``termes bench trees``."""
     parser = benches.add_parser('trees', help='seed trees (MST, RBR, RMST) against Table 1')
-    parser.add_argument('--instances', type=positive_int, default=100,
-                        help='random structures per emptiness (default 100)')
-    parser.add_argument('--seed', type=int, default=0, help='instance and tree seed (default 0)')
+    add_instance_arguments(parser, 'instance and tree seed (default 0)')
     parser.set_defaults(func=run)
