@@ -119,3 +119,12 @@ def test_plan_order_flag_is_recorded_in_the_plan_file(tmp_path, capsys):
     plan = read_plan(out)
     assert plan.extra['order'] == 'depth'
     assert simulate(plan).ok
+
+
+def test_bench_table2_schedules_both_orders_and_referees_them(capsys):
+    assert main(['bench', 'table2', '--models', 'giza_pyramid', '--robots', '3']) == 0
+    out = capsys.readouterr().out
+    rows = [line.split('|') for line in out.splitlines() if line.startswith('giza_pyramid')]
+    assert len(rows) == 2 and all(len(row) == 6 for row in rows)
+    assert all(col.split()[-1] == 'ok' for row in rows for col in row[1:5])
+    assert 'paper/level, 3 robots' in out and 'paper/depth, 3 robots' in out
