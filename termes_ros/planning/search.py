@@ -31,7 +31,7 @@ import time
 from typing import Callable, TextIO
 
 from termes_ros.planning.errors import TermesInputError
-from termes_ros.planning.markers import TreeDP
+from termes_ros.planning.markers import NodePlan, TreeDP
 from termes_ros.planning.trees import RootedTree
 from termes_ros.planning.workspace import Workspace
 
@@ -58,6 +58,29 @@ class SearchResult:
     def flips_per_second(self) -> float:
         """Flips made per second of search."""
         return self.flips / self.seconds if self.seconds > 0 else float('inf')
+
+
+def _same_demands(a: NodePlan | None, b: NodePlan | None) -> bool:
+    """Whether two plans of one node make the same demands (identical objects: O(1))."""
+    return a is b or (a is not None and b is not None and a.req is b.req)
+
+
+class CycleScoring:
+    """Work shared by the candidates of one cycle while they are scored (tree unchanged).
+
+    ``top``: the cycle's top; ``above``: score change above it per new demands of ``top``
+    (:meth:`TreeSearchState._climb`); ``chain``/``cum``: the previous candidate's new plans of
+    its reversed path (index as in the path) and the running sums of their cost changes,
+    ``cum[j]`` for ``path[:j]`` (:meth:`TreeSearchState._solve_path`).
+    """
+
+    __slots__ = ('top', 'above', 'chain', 'cum')
+
+    def __init__(self, top: int) -> None:
+        self.top = top
+        self.above: dict[int, tuple] = {}
+        self.chain: list[NodePlan | None] = []
+        self.cum = [0]
 
 
 class TreeSearchState:
@@ -128,35 +151,68 @@ class TreeSearchState:
             children[p].append(y)
 
     def _apply(self, path: list[int], v: int,
-               above: tuple[int, dict] | None = None) -> tuple[int, list, list[int]]:
+               shared: CycleScoring | None = None) -> tuple[int, list, list[int]]:
         """Re-hang ``path[-1]``'s subtree from ``path[0]`` onto ``v`` and re-solve what changed.
 
-        Returns the score change, the plan undo log and the old parents of ``path``. ``above``
-        is ``(top, cache)`` of :meth:`_climb`. O(len(path) + climbed nodes) node solves.
+        Returns the score change, the plan undo log and the old parents of ``path``. With
+        ``shared`` (scoring only, see :class:`CycleScoring`) work done for earlier candidates
+        of the same cycle is reused. O(len(path) + climbed nodes) node solves.
         """
-        parent, plans, dp = self.parent, self.plans, self.dp
+        parent = self.parent
         old_parents = [parent[y] for y in path]
-        px = old_parents[-1]
         self._reparent(path, [v] + path[:-1])
-        log = []
-        delta = 0
-        for y in reversed(path):
+        log: list = []
+        delta = self._solve_path(path, log, shared)
+        delta += self._climb({v, old_parents[-1]}, log, shared)
+        self.dp.score += delta
+        return delta, log, old_parents
+
+    def _solve_path(self, path: list[int], log: list, shared: CycleScoring | None) -> int:
+        """Re-solve the reversed ``path`` bottom-up (from ``path[-1]``); the cost change.
+
+        With ``shared``, the previous candidate of the same side reversed ``path[:-1]``: once a
+        node's new demands are the very object they were then, every node above it on the path
+        ends as then, so their plans and cost change are reused (only ``path[0]``'s plan is
+        set: nothing else reads the skipped nodes before the undo). O(len(path)) node solves,
+        usually far fewer with ``shared``.
+        """
+        plans, dp = self.plans, self.dp
+        prev = shared.chain if shared is not None else []
+        fresh, changes = [], []
+        j = len(path)
+        while j > 0:
+            j -= 1
+            y = path[j]
             old = plans[y]
             new = plans[y] = dp.solve(y)
             log.append((y, old))
-            delta += (0 if new is None else new.cost) - (0 if old is None else old.cost)
-        delta += self._climb({v, px}, log, above)
-        dp.score += delta
-        return delta, log, old_parents
+            fresh.append(new)
+            changes.append((0 if new is None else new.cost) - (0 if old is None else old.cost))
+            if j < len(prev) and _same_demands(new, prev[j]):
+                break
+        delta = sum(changes)
+        if shared is None:
+            return delta
+        if j > 0:
+            log.append((path[0], plans[path[0]]))
+            plans[path[0]] = prev[0]
+        fresh.reverse()
+        changes.reverse()
+        cum = shared.cum[:j + 1]
+        delta += cum[-1]
+        for c in changes:
+            cum.append(cum[-1] + c)
+        shared.chain, shared.cum = prev[:j] + fresh, cum
+        return delta
 
-    def _climb(self, pending: set[int], log: list, above: tuple[int, dict] | None) -> int:
+    def _climb(self, pending: set[int], log: list, shared: CycleScoring | None) -> int:
         """Re-solve ``pending`` (one or two nodes) and their ancestors deepest first while
         demands change.
 
-        Returns the change of the nodes' costs and logs their old plans. With ``above =
-        (top, cache)``, where ``top`` is an ancestor of every pending node whose parent's
-        subtree is otherwise fixed, the change above ``top`` depends only on ``top``'s new
-        demands: ``cache`` maps them (by identity, the entry holding them alive) to it, so the
+        Returns the change of the nodes' costs and logs their old plans. With ``shared``,
+        whose ``top`` is an ancestor of every pending node whose parent's subtree is otherwise
+        fixed, the change above ``top`` depends only on ``top``'s new demands:
+        ``shared.above`` maps them (by identity, the entry holding them alive) to it, so the
         candidates of one cycle climb from their common top once per distinct demands, not
         once each (the plans above ``top`` are then left as they were: scoring only).
         O(climbed nodes) node solves.
@@ -182,13 +238,13 @@ class TreeSearchState:
                 delta -= old.cost
             if not changed or parent[y] < 0:
                 continue
-            if above is None or y != above[0]:
+            if shared is None or y != shared.top:
                 pending.add(parent[y])
                 continue
             req = None if new is None else new.req
-            hit = above[1].get(id(req))
+            hit = shared.above.get(id(req))
             if hit is None:
-                hit = above[1][id(req)] = (req, self._climb({parent[y]}, log, None))
+                hit = shared.above[id(req)] = (req, self._climb({parent[y]}, log, None))
             delta += hit[1]
         return delta
 
@@ -200,12 +256,12 @@ class TreeSearchState:
         self._reparent(path, old_parents)
 
     def flip_delta(self, path: list[int], hang: int,
-                   above: tuple[int, dict] | None = None) -> int:
+                   shared: CycleScoring | None = None) -> int:
         """Score change of re-hanging ``path[-1]``'s subtree via ``path[0]`` onto ``hang``.
 
-        The state is left as it was; ``above`` as in :meth:`_climb`.
+        The state is left as it was; ``shared`` as in :meth:`_apply`.
         """
-        delta, log, old_parents = self._apply(path, hang, above)
+        delta, log, old_parents = self._apply(path, hang, shared)
         self._undo(path, delta, log, old_parents)
         return delta
 
@@ -215,19 +271,18 @@ class TreeSearchState:
         edge, score change)`` for each tree edge of the cycle, side ``a`` first.
 
         ``a``, ``b`` are :meth:`tree_paths` ``(u, v)``. Each candidate re-solves its reversed
-        path and climbs to the cycle's top (the paths' common ancestor); the climb above the
-        top is shared by the candidates that give the top the same demands (see
-        :meth:`_climb`). O(cycle length * (cycle length + climb)) node solves, plus one climb
-        above the top per distinct top demands.
+        path and climbs to the cycle's top (the paths' common ancestor), sharing work through
+        a :class:`CycleScoring`. O(cycle length * (cycle length + climb)) node solves at
+        worst, plus one climb above the top per distinct top demands.
         """
         parent = self.parent
-        top = parent[a[-1]] if a else parent[b[-1]]
-        above: tuple[int, dict] = (top, {})
+        shared = CycleScoring(parent[a[-1]] if a else parent[b[-1]])
         moves = []
         for side, hang in ((a, v), (b, u)):
+            shared.chain, shared.cum = [], [0]
             for i, x in enumerate(side):
                 path = side[:i + 1]
-                delta = self.flip_delta(path, hang, above)
+                delta = self.flip_delta(path, hang, shared)
                 moves.append((path, hang, (min(x, parent[x]), max(x, parent[x])), delta))
         return moves
 
