@@ -29,7 +29,8 @@ import tempfile
 import time
 
 from termes_ros.cli.processes import observed_team, ros_environment, TeamProcesses
-from termes_ros.cli.team import node_commands, run_team, STATE_FINISHED, TeamOptions
+from termes_ros.cli.team import (add_run_arguments, node_commands, run_team, STATE_FINISHED,
+                                 TeamOptions)
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.structure import load_structure
 
@@ -288,18 +289,10 @@ def register(benches: argparse._SubParsersAction) -> None:
     parser.add_argument('--robots', type=int, default=3, help='robots at the start (default: 3)')
     parser.add_argument('--kills', type=int, default=2,
                         help='agents to SIGKILL, at most robots - 1 (default: 2)')
-    parser.add_argument('--rules', choices=('paper', 'dag'), default='paper',
-                        help='synchronization rules (default: paper)')
-    parser.add_argument('--tree', default='mst', help='spanning tree kind (default: mst)')
     parser.add_argument('--move-seconds', type=float, default=0.02,
                         help='simulated seconds per move, pickup and drop (default: 0.02)')
     parser.add_argument('--lease', type=float, default=3.0,
                         help='coordinator lease time, s (default: 3)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the fault schedule')
-    parser.add_argument('--domain-id', type=int, default=50,
-                        help='ROS_DOMAIN_ID of both runs (default: 50)')
-    parser.add_argument('--timeout', type=float, default=300.0,
-                        help='give up a run after this many seconds (default: 300)')
-    parser.add_argument('--log-dir', help='directory for the logs and the journal '
-                        '(default: a new temporary directory)')
+    add_run_arguments(parser, domain_id=50, timeout=300.0, logs='the logs and the journal')
     parser.set_defaults(func=_run)

@@ -17,12 +17,15 @@ from pathlib import Path
 import sys
 import tempfile
 import time
-from typing import Callable, Optional
+from typing import Callable, Optional, TextIO, TYPE_CHECKING
 
 from termes_ros.cli.processes import node_command, observed_team, ros_environment, TeamProcesses
 from termes_ros.fleet.coordinator import RULES
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.structure import load_structure
+
+if TYPE_CHECKING:
+    from termes_msgs.msg import PlanProgress
 
 DEFAULT_DOMAIN = 42
 STATE_FINISHED = 'finished'
@@ -180,13 +183,14 @@ def _fill(summary: TeamSummary, observer, wall: float) -> None:
 class ProgressBar:
     """One status line on stderr, redrawn in place on a terminal, else every few seconds."""
 
-    def __init__(self, stream=None, width: int = 30) -> None:
+    def __init__(self, stream: Optional[TextIO] = None, width: int = 30) -> None:
         self._stream = stream or sys.stderr
         self._width = width
         self._tty = self._stream.isatty()
         self._last = 0.0
 
-    def __call__(self, p) -> None:
+    def __call__(self, p: PlanProgress) -> None:
+        """Show progress message ``p`` (throttled off a terminal)."""
         now = time.monotonic()
         if not self._tty and now - self._last < 5.0 and p.state != STATE_FINISHED:
             return
@@ -249,20 +253,28 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if summary.ok else 1
 
 
-def add_team_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options shared by ``termes team`` and ``termes bench team``."""
+def add_run_arguments(parser: argparse.ArgumentParser, domain_id: int = DEFAULT_DOMAIN,
+                      timeout: float = 600.0, logs: str = "the processes' logs") -> None:
+    """``--rules --tree --domain-id --timeout --log-dir``: how any team run (``termes team``,
+    ``bench team``, ``bench faults``) is held, with the defaults given."""
     parser.add_argument('--rules', choices=RULES, default='paper',
                         help='synchronization rules (default: paper)')
     parser.add_argument('--tree', default='mst', help='spanning tree kind (default: mst)')
+    parser.add_argument('--domain-id', type=int, default=domain_id,
+                        help=f'ROS_DOMAIN_ID of the team (default: {domain_id})')
+    parser.add_argument('--timeout', type=float, default=timeout,
+                        help=f'give up a run after this many seconds (default: {timeout:g})')
+    parser.add_argument('--log-dir', help=f'directory for {logs} '
+                        '(default: a new temporary directory)')
+
+
+def add_team_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options shared by ``termes team`` and ``termes bench team``: the run's and the
+    planner's."""
+    add_run_arguments(parser)
     parser.add_argument('--seed', type=int, default=0, help='planner seed (default: 0)')
     parser.add_argument('--search-flips', type=int, default=0,
                         help='local-search flips on the tree (default: 0)')
-    parser.add_argument('--domain-id', type=int, default=DEFAULT_DOMAIN,
-                        help=f'ROS_DOMAIN_ID of the team (default: {DEFAULT_DOMAIN})')
-    parser.add_argument('--timeout', type=float, default=600.0,
-                        help='give up after this many seconds (default: 600)')
-    parser.add_argument('--log-dir', help="directory for the processes' logs "
-                        '(default: a new temporary directory)')
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
