@@ -65,22 +65,32 @@ def _same_demands(a: NodePlan | None, b: NodePlan | None) -> bool:
     return a is b or (a is not None and b is not None and a.req is b.req)
 
 
+def _cost(plan: NodePlan | None) -> int:
+    return 0 if plan is None else plan.cost
+
+
+def _changed(old: NodePlan | None, new: NodePlan | None) -> bool:
+    """Whether a node's new plan demands something else of its parent than its old one."""
+    if new is None or old is None:
+        return new is not old
+    return new.req is not old.req and new.req != old.req
+
+
 class CycleScoring:
     """Work shared by the candidates of one cycle while they are scored (tree unchanged).
 
     ``top``: the cycle's top; ``above``: score change above it per new demands of ``top``
-    (:meth:`TreeSearchState._climb`); ``chain``/``cum``: the previous candidate's new plans of
-    its reversed path (index as in the path) and the running sums of their cost changes,
-    ``cum[j]`` for ``path[:j]`` (:meth:`TreeSearchState._solve_path`).
+    (:meth:`TreeSearchState._climb`); ``runs``: for the current side, the memos of
+    :meth:`TreeSearchState._run` for the reversed path, the other side and the rest of this
+    side.
     """
 
-    __slots__ = ('top', 'above', 'chain', 'cum')
+    __slots__ = ('top', 'above', 'runs')
 
     def __init__(self, top: int) -> None:
         self.top = top
         self.above: dict[int, tuple] = {}
-        self.chain: list[NodePlan | None] = []
-        self.cum = [0]
+        self.runs: tuple[dict, dict, dict] = ({}, {}, {})
 
 
 class TreeSearchState:
@@ -150,147 +160,152 @@ class TreeSearchState:
             parent[y] = p
             children[p].append(y)
 
-    def _apply(self, path: list[int], v: int,
-               shared: CycleScoring | None = None) -> tuple[int, list, list[int]]:
-        """Re-hang ``path[-1]``'s subtree from ``path[0]`` onto ``v`` and re-solve what changed.
+    def _apply(self, side: list[int], i: int, other: list[int],
+               shared: CycleScoring | None = None) -> tuple[int, list, list[int], list[int]]:
+        """Flip the cycle of ``side`` and ``other`` (:meth:`tree_paths`) at ``side[i]``.
 
-        Returns the score change, the plan undo log and the old parents of ``path``. With
-        ``shared`` (scoring only, see :class:`CycleScoring`) work done for earlier candidates
-        of the same cycle is reused. O(len(path) + climbed nodes) node solves.
+        ``side[i]``'s subtree is re-hung via ``side[0]`` onto ``other[0]`` (the top when
+        ``other`` is empty); re-solves the reversed path ``side[i], ..., side[0]``, then
+        ``other`` and ``side[i + 1:]`` while their demands change, then the top and its
+        ancestors. Returns the undo record (score change, plan log, path, old parents of the
+        path). With ``shared`` (scoring only) work done for earlier candidates of the same
+        cycle is reused. O(cycle length + climbed nodes) node solves, usually far fewer with
+        ``shared``.
         """
         parent = self.parent
+        top = parent[side[-1]]
+        path = side[:i + 1]
         old_parents = [parent[y] for y in path]
-        self._reparent(path, [v] + path[:-1])
+        self._reparent(path, [other[0] if other else top] + path[:-1])
+        memos = shared.runs if shared is not None else (None, None, None)
         log: list = []
-        delta = self._solve_path(path, log, shared)
-        delta += self._climb({v, old_parents[-1]}, log, shared)
+        delta = self._run(path[::-1], log, memos[0], False)[0]
+        d_other, reach_other = self._run(other, log, memos[1], True)
+        d_side, reach_side = self._run(side[i + 1:], log, memos[2], True)
+        delta += d_other + d_side
+        if reach_other or reach_side:
+            delta += self._climb(top, log, shared)
         self.dp.score += delta
-        return delta, log, old_parents
+        return delta, log, path, old_parents
 
-    def _solve_path(self, path: list[int], log: list, shared: CycleScoring | None) -> int:
-        """Re-solve the reversed ``path`` bottom-up (from ``path[-1]``); the cost change.
+    def _run(self, nodes: list[int], log: list, memo: dict | None,
+             stop: bool) -> tuple[int, bool]:
+        """Re-solve ``nodes`` in order, each a parent of the one before.
 
-        With ``shared``, the previous candidate of the same side reversed ``path[:-1]``: once a
-        node's new demands are the very object they were then, every node above it on the path
-        ends as then, so their plans and cost change are reused (only ``path[0]``'s plan is
-        set: nothing else reads the skipped nodes before the undo). O(len(path)) node solves,
-        usually far fewer with ``shared``.
+        With ``stop``, ends after a node whose demands did not change. Returns the cost change
+        and whether the last node's demands changed (True for no nodes: the caller's next
+        node changed anyway). ``memo`` maps a node to ``(its new plan, the cost change after
+        it, the run's last node, that node's plan, the outcome)`` from earlier runs over the
+        same nodes: once a node's new demands are the very object they were then, every later
+        node ends as then, so the rest is reused and only the last node's plan is set
+        (nothing reads the skipped nodes before the undo). O(len(nodes)) node solves.
         """
+        if not nodes:
+            return 0, True
         plans, dp = self.plans, self.dp
-        prev = shared.chain if shared is not None else []
-        fresh, changes = [], []
-        j = len(path)
-        while j > 0:
-            j -= 1
-            y = path[j]
+        done = []
+        hit = None
+        reached = True
+        for y in nodes:
             old = plans[y]
             new = plans[y] = dp.solve(y)
             log.append((y, old))
-            fresh.append(new)
-            changes.append((0 if new is None else new.cost) - (0 if old is None else old.cost))
-            if j < len(prev) and _same_demands(new, prev[j]):
+            done.append((y, new, _cost(new) - _cost(old)))
+            if memo is not None:
+                hit = memo.get(y)
+                if hit is not None and _same_demands(new, hit[0]):
+                    break
+                hit = None
+            if stop and not _changed(old, new):
+                reached = False
                 break
-        delta = sum(changes)
-        if shared is None:
-            return delta
-        if j > 0:
-            log.append((path[0], plans[path[0]]))
-            plans[path[0]] = prev[0]
-        fresh.reverse()
-        changes.reverse()
-        cum = shared.cum[:j + 1]
-        delta += cum[-1]
-        for c in changes:
-            cum.append(cum[-1] + c)
-        shared.chain, shared.cum = prev[:j] + fresh, cum
-        return delta
+        if hit is None:
+            after, end, end_plan = 0, done[-1][0], done[-1][1]
+        else:
+            _, after, end, end_plan, reached = hit
+            if end != done[-1][0]:
+                log.append((end, plans[end]))
+                plans[end] = end_plan
+        if memo is None:
+            return after + sum(c for _, _, c in done), reached
+        for y, new, c in reversed(done):
+            memo[y] = (new, after, end, end_plan, reached)
+            after += c
+        return after, reached
 
-    def _climb(self, pending: set[int], log: list, shared: CycleScoring | None) -> int:
-        """Re-solve ``pending`` (one or two nodes) and their ancestors deepest first while
-        demands change.
+    def _climb(self, y: int, log: list, shared: CycleScoring | None) -> int:
+        """Re-solve ``y`` and its ancestors while their demands change; the cost change.
 
-        Returns the change of the nodes' costs and logs their old plans. With ``shared``,
-        whose ``top`` is an ancestor of every pending node whose parent's subtree is otherwise
-        fixed, the change above ``top`` depends only on ``top``'s new demands:
-        ``shared.above`` maps them (by identity, the entry holding them alive) to it, so the
-        candidates of one cycle climb from their common top once per distinct demands, not
-        once each (the plans above ``top`` are then left as they were: scoring only).
+        With ``shared``, the change above ``shared.top`` depends only on the top's new
+        demands: ``shared.above`` maps them (by identity, the entry holding them alive) to it,
+        so the candidates of one cycle climb from their common top once per distinct demands,
+        not once each (the plans above the top are then left as they were: scoring only).
         O(climbed nodes) node solves.
         """
-        parent, plans, dp, depth = self.parent, self.plans, self.dp, self.depth
+        parent, plans, dp = self.parent, self.plans, self.dp
         delta = 0
-        while pending:
-            if len(pending) == 1:
-                y = pending.pop()
-            else:
-                p, q = pending
-                y = p if depth[p] >= depth[q] else q
-                pending.discard(y)
+        while True:
             old = plans[y]
             new = plans[y] = dp.solve(y)
             log.append((y, old))
-            if new is None:
-                changed = old is not None
-            else:
-                delta += new.cost
-                changed = old is None or (new.req is not old.req and new.req != old.req)
-            if old is not None:
-                delta -= old.cost
-            if not changed or parent[y] < 0:
-                continue
-            if shared is None or y != shared.top:
-                pending.add(parent[y])
-                continue
-            req = None if new is None else new.req
-            hit = shared.above.get(id(req))
-            if hit is None:
-                hit = shared.above[id(req)] = (req, self._climb({parent[y]}, log, None))
-            delta += hit[1]
-        return delta
+            delta += _cost(new) - _cost(old)
+            if not _changed(old, new) or parent[y] < 0:
+                return delta
+            if shared is not None and y == shared.top:
+                req = None if new is None else new.req
+                hit = shared.above.get(id(req))
+                if hit is None:
+                    hit = shared.above[id(req)] = (req, self._climb(parent[y], log, None))
+                return delta + hit[1]
+            y = parent[y]
 
-    def _undo(self, path: list[int], delta: int, log: list, old_parents: list[int]) -> None:
+    def _undo(self, record: tuple[int, list, list[int], list[int]]) -> None:
+        delta, log, path, old_parents = record
         plans = self.plans
         for y, old in reversed(log):
             plans[y] = old
         self.dp.score -= delta
         self._reparent(path, old_parents)
 
-    def flip_delta(self, path: list[int], hang: int,
-                   shared: CycleScoring | None = None) -> int:
+    def flip_delta(self, path: list[int], hang: int) -> int:
         """Score change of re-hanging ``path[-1]``'s subtree via ``path[0]`` onto ``hang``.
 
-        The state is left as it was; ``shared`` as in :meth:`_apply`.
+        The state is left as it was. O(cycle length + climbed nodes) node solves.
         """
-        delta, log, old_parents = self._apply(path, hang, shared)
-        self._undo(path, delta, log, old_parents)
-        return delta
+        side, other = self.tree_paths(path[0], hang)
+        record = self._apply(side, len(path) - 1, other)
+        self._undo(record)
+        return record[0]
 
     def cycle_moves(self, u: int, v: int, a: list[int],
                     b: list[int]) -> list[tuple[list[int], int, tuple[int, int], int]]:
         """Every flip adding the non-tree edge ``(u, v)``, scored: ``(path, hang, removed
         edge, score change)`` for each tree edge of the cycle, side ``a`` first.
 
-        ``a``, ``b`` are :meth:`tree_paths` ``(u, v)``. Each candidate re-solves its reversed
-        path and climbs to the cycle's top (the paths' common ancestor), sharing work through
-        a :class:`CycleScoring`. O(cycle length * (cycle length + climb)) node solves at
-        worst, plus one climb above the top per distinct top demands.
+        ``a``, ``b`` are :meth:`tree_paths` ``(u, v)``. The candidates share work through a
+        :class:`CycleScoring`: O(cycle length ** 2 + climb) node solves at worst, close to
+        O(cycle length + climb) when reversed paths and climbs soon reach demands seen before.
         """
         parent = self.parent
-        shared = CycleScoring(parent[a[-1]] if a else parent[b[-1]])
+        top = parent[a[-1]] if a else parent[b[-1]]
+        shared = CycleScoring(top)
         moves = []
-        for side, hang in ((a, v), (b, u)):
-            shared.chain, shared.cum = [], [0]
+        for side, other in ((a, b), (b, a)):
+            shared.runs = ({}, {}, {})
+            hang = other[0] if other else top
             for i, x in enumerate(side):
-                path = side[:i + 1]
-                delta = self.flip_delta(path, hang, shared)
-                moves.append((path, hang, (min(x, parent[x]), max(x, parent[x])), delta))
+                record = self._apply(side, i, other, shared)
+                self._undo(record)
+                moves.append((record[2], hang, (min(x, parent[x]), max(x, parent[x])),
+                              record[0]))
         return moves
 
     def flip(self, path: list[int], hang: int) -> None:
         """Commit the flip (see :meth:`flip_delta`), updating tree edges and depths."""
         x = path[-1]
         removed = (min(x, self.parent[x]), max(x, self.parent[x]))
-        self._apply(path, hang)
+        side, other = self.tree_paths(path[0], hang)
+        self._apply(side, len(path) - 1, other)
         self.in_tree.discard(removed)
         self.in_tree.add((min(path[0], hang), max(path[0], hang)))
         depth, children = self.depth, self.children
