@@ -20,7 +20,8 @@ VERBS = ('plan', 'check', 'schedule', 'render', 'team', 'bench')
 class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are a single line and exit code 2."""
 
-    def error(self, message: str) -> None:  # noqa: D102 - argparse API
+    def error(self, message: str) -> None:
+        """Print the usage error as one line and exit 2 (argparse calls this)."""
         self.exit(2, f'{self.prog}: error: {message} (see --help)\n')
 
 

@@ -16,7 +16,8 @@ from dataclasses import dataclass, replace
 import time
 from typing import Callable, Optional, Protocol
 
-from termes_ros.fleet.coordinator import Ack, ASSIGNED, Claim, FINISHED, Registration
+from termes_ros.fleet.coordinator import (Ack, ASSIGNED, Claim, Coordinator, FINISHED,
+                                          Registration)
 from termes_ros.fleet.driver import NO_ANSWER, RobotDriver
 from termes_ros.fleet.world import Outcome
 from termes_ros.planning.plan import Cell, Step
@@ -218,7 +219,7 @@ class Agent:
 class LocalCoordinatorLink:
     """A CoordinatorLink straight onto an in-process Coordinator (tests, offline runs)."""
 
-    def __init__(self, coordinator, robot_id: str) -> None:
+    def __init__(self, coordinator: Coordinator, robot_id: str) -> None:
         self._coordinator = coordinator
         self._robot_id = robot_id
 

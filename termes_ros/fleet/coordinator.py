@@ -40,6 +40,7 @@ import secrets
 import time
 from typing import Callable, Optional
 
+from termes_ros.fleet.journal import Journal
 from termes_ros.planning.dag import dag_predecessors
 from termes_ros.planning.schedule import paper_batch_end, paper_batches, plan_index, PlanIndex
 from termes_ros.planning.errors import TermesInputError
@@ -162,7 +163,7 @@ class Coordinator:
     """Build state machine for one plan at a time; see the module docstring for the rules."""
 
     def __init__(self, lease_seconds: float = 3.0, clock: Callable[[], float] = time.monotonic,
-                 journal=None) -> None:
+                 journal: Optional[Journal] = None) -> None:
         if lease_seconds <= 0:
             raise TermesInputError(f'lease time must be positive, got {lease_seconds}')
         self.lease_seconds = float(lease_seconds)

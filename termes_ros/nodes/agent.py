@@ -16,7 +16,7 @@ waits on a group it holds.
 from __future__ import annotations
 
 import threading
-from typing import Callable, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -78,12 +78,14 @@ class RosCoordinatorLink:
         self._id = robot_id
 
     def register(self, plan_id: str) -> Optional[rules.Registration]:
+        """Join through the RegisterRobot service."""
         r = self._s.call(self._s.register, RegisterRobot.Request(robot_id=self._id,
                                                                  plan_id=plan_id))
         return None if r is None else rules.Registration(r.accepted, r.reason, r.session,
                                                          r.plan_id, r.lease_seconds)
 
     def claim(self, session: str, request_id: int, wait_seconds: float) -> Optional[rules.Claim]:
+        """Ask the ClaimStep service for the next step."""
         r = self._s.call(self._s.claim, ClaimStep.Request(robot_id=self._id, session=session,
                                                           request_id=request_id,
                                                           wait_seconds=wait_seconds),
@@ -96,6 +98,7 @@ class RosCoordinatorLink:
 
     def report(self, session: str, request_id: int, plan_id: str, step_id: int, done: bool,
                detail: str) -> Optional[rules.Ack]:
+        """Report the outcome through the ReportStep service."""
         outcome = ReportStep.Request.OUTCOME_DONE if done else ReportStep.Request.OUTCOME_FAILED
         r = self._s.call(self._s.report, ReportStep.Request(
             robot_id=self._id, session=session, request_id=request_id, plan_id=plan_id,
@@ -105,6 +108,7 @@ class RosCoordinatorLink:
     def report_and_claim(self, session: str, request_id: int, plan_id: str, step_id: int,
                          claim_request_id: int, wait_seconds: float
                          ) -> Optional[tuple[rules.Ack, Optional[rules.Claim]]]:
+        """Report the step done and claim the next one in one ReportStep call."""
         r = self._s.call(self._s.report, ReportStep.Request(
             robot_id=self._id, session=session, request_id=request_id, plan_id=plan_id,
             step_id=step_id, outcome=ReportStep.Request.OUTCOME_DONE, claim_next=True,
@@ -181,7 +185,7 @@ DRIVERS: dict[str, Callable[[Node, _Services], RobotDriver]] = {'simulated': sim
 class AgentNode(Node):
     """One robot's agent; the work loop starts in a worker thread once the node is up."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('agent', **kwargs)
         default_id = self.get_namespace().strip('/').replace('/', '_') or 'robot1'
         self.robot_id = common.declare(self, 'robot_id', default_id, 'id of this robot')

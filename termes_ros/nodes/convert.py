@@ -37,7 +37,7 @@ def step_of(msg: StepMsg) -> Step:
                 tuple(cell_of(c) for c in msg.path))
 
 
-def height_map(matrix: Sequence[Sequence[int]], stamp=None) -> HeightMap:
+def height_map(matrix: Sequence[Sequence[int]], stamp: Optional[object] = None) -> HeightMap:
     """A matrix of heights as a row-major HeightMap."""
     out = HeightMap(rows=len(matrix), cols=len(matrix[0]) if len(matrix) else 0,
                     heights=[int(v) for row in matrix for v in row])
@@ -56,7 +56,7 @@ def matrix_of(msg: HeightMap) -> list[list[int]]:
 
 
 def plan_msg(plan: Plan, plan_id: str, structure_name: str, robots: int, rules: str,
-             batches: int, stamp=None) -> PlanMsg:
+             batches: int, stamp: Optional[object] = None) -> PlanMsg:
     """The whole plan, with the robot count and rules it is to be run under, as a message."""
     stats = plan.stats()
     out = PlanMsg(plan_id=plan_id, structure_name=structure_name,

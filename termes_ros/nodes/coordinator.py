@@ -15,7 +15,7 @@ that await, the rules object needs no lock, and no callback waits on another tha
 from __future__ import annotations
 
 import time
-from typing import Optional
+from typing import Any, Optional
 
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -40,7 +40,7 @@ _STATUS = {rules.ASSIGNED: ClaimStep.Response.STATUS_ASSIGNED,
 class CoordinatorNode(Node):
     """Serves the coordinator's rules over ROS."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('coordinator', **kwargs)
         lease = common.declare(self, 'lease_seconds', 3.0,
                                'seconds a robot lease lasts without heartbeat, claim or report')

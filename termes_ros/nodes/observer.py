@@ -8,7 +8,7 @@ planner's batches and the plan's dependencies; it never asks the coordinator.
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
 from rclpy.node import Node
 from termes_msgs.msg import Plan as PlanMsg, PlanProgress, RobotState, StepBatch, WorldState
@@ -28,7 +28,7 @@ def _seconds(t) -> float:
 class TeamObserver(Node):
     """Subscribes to everything a team build publishes; see the module docstring."""
 
-    def __init__(self, robot_ids: Sequence[str], **kwargs) -> None:
+    def __init__(self, robot_ids: Sequence[str], **kwargs: Any) -> None:
         super().__init__('team_observer', **kwargs)
         self.plan_msg: Optional[PlanMsg] = None
         self.plan: Optional[Plan] = None

@@ -9,7 +9,7 @@ both RELIABLE + TRANSIENT_LOCAL so late joiners get everything.
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Any, Optional
 
 from rclpy.node import Node
 from termes_msgs.msg import Plan as PlanMsg, StepBatch
@@ -27,7 +27,7 @@ from termes_ros.planning.structure import load_structure
 class PlannerNode(Node):
     """Plans in the constructor (TermesInputError on bad parameters), then publishes."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('planner', **kwargs)
         structure = common.declare(self, 'structure', 'castle',
                                    'structure file (.txt .csv .json .yaml .npy) or built-in name')

@@ -12,7 +12,7 @@ block = ``block_size`` metres), both latched, on change at most ``publish_rate``
 from __future__ import annotations
 
 import time
-from typing import Optional
+from typing import Any, Optional
 
 from geometry_msgs.msg import Point
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -40,7 +40,7 @@ _CARRYING = ColorRGBA(r=0.1, g=0.8, b=0.3, a=1.0)
 class WorldNode(Node):
     """Serves physical actions and publishes the world."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__('world', **kwargs)
         rate = common.declare(self, 'publish_rate', 20.0,
                               'highest rate of world state and marker messages, Hz')
