@@ -28,7 +28,7 @@ import random
 import tempfile
 import time
 
-from termes_ros.cli.processes import observed_team, ros_environment, TeamProcesses
+from termes_ros.cli.processes import observed_team, ros_environment, spin_until, TeamProcesses
 from termes_ros.cli.team import (add_run_arguments, node_commands, run_team, STATE_FINISHED,
                                  TeamOptions)
 from termes_ros.planning.errors import TermesInputError
@@ -145,7 +145,7 @@ def run_chaos(opts: TeamOptions, faults: list[Fault], lease: float) -> FaultRepo
             for name in initial:
                 team.start(name)
             report.error = _drive(opts, observer, executor, team, faults, report, start)
-            _settle(observer, executor)
+            spin_until(executor, lambda: _settled(observer))
             report.wall_seconds = time.monotonic() - start
         finally:
             team.stop()
@@ -202,15 +202,11 @@ def _drive(opts: TeamOptions, observer, executor, team: TeamProcesses, faults: l
             return f'timed out after {opts.timeout:.0f} s'
 
 
-def _settle(observer, executor, grace: float = 5.0) -> None:
-    """Let the last world state arrive: until the target shows with nothing carried."""
-    deadline = time.monotonic() + grace
-    while time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-        w = observer.world
-        if (w is not None and observer.plan is not None and observer.heights() ==
-                observer.plan.target and not any(r.carrying_block for r in w.robots)):
-            return
+def _settled(observer) -> bool:
+    """The last world state arrived: the target shows with nothing carried."""
+    w = observer.world
+    return (w is not None and observer.plan is not None and observer.heights() ==
+            observer.plan.target and not any(r.carrying_block for r in w.robots))
 
 
 def _account(report: FaultReport, observer) -> None:

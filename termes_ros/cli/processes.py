@@ -1,8 +1,8 @@
 """Process control shared by ``termes team`` and ``termes bench faults``.
 
 A team is a set of named OS processes (the nodes) on localhost-only DDS: this module makes that
-environment, the nodes' command lines and their logged processes, stops them, and opens the
-in-process :class:`~termes_ros.nodes.observer.TeamObserver` that watches them.
+environment, the nodes' command lines and their logged processes, stops them, and opens (and
+spins) the in-process :class:`~termes_ros.nodes.observer.TeamObserver` that watches them.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import signal
 import subprocess
 import sys
 import time
-from typing import Any, Iterator, Optional, Sequence
+from typing import Any, Callable, Iterator, Optional, Sequence
 
 from termes_ros.planning.errors import TermesInputError
 
@@ -101,6 +101,17 @@ class TeamProcesses:
     def stop(self) -> None:
         """Stop everything ever started that still runs (SIGINT, then SIGKILL)."""
         stop_processes(self._all)
+
+
+def spin_until(executor: Any, done: Callable[[], bool], seconds: float = 5.0) -> bool:
+    """Spin ``executor`` until ``done()`` holds after a spin, at most ``seconds``; whether it
+    held (a run's last states arriving after the build is reported finished)."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+        if done():
+            return True
+    return False
 
 
 @contextmanager

@@ -19,7 +19,8 @@ import tempfile
 import time
 from typing import Callable, Optional, TextIO, TYPE_CHECKING
 
-from termes_ros.cli.processes import node_command, observed_team, ros_environment, TeamProcesses
+from termes_ros.cli.processes import (node_command, observed_team, ros_environment, spin_until,
+                                      TeamProcesses)
 from termes_ros.fleet.coordinator import RULES
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.structure import load_structure
@@ -121,7 +122,7 @@ def run_team(opts: TeamOptions, on_progress: Callable[[object], None] = lambda p
             for name in commands:
                 team.start(name)
             summary.error = _watch(opts, observer, executor, team, start, log_dir, on_progress)
-            _settle(observer, executor)
+            spin_until(executor, lambda: _settled(observer))
         finally:
             team.stop()
             _fill(summary, observer, time.monotonic() - start)
@@ -146,16 +147,11 @@ def _watch(opts: TeamOptions, observer, executor, team: TeamProcesses, start: fl
             return f'timed out after {opts.timeout:.0f} s (logs in {log_dir})'
 
 
-def _settle(observer, executor, grace: float = 5.0) -> None:
-    """Let the last world state and robot states arrive (bounded by ``grace`` seconds)."""
-    deadline = time.monotonic() + grace
-    while time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-        rules = observer.rule_observer()
-        heights = observer.heights()
-        if (rules is not None and not rules.count_problems() and observer.batches_complete
-                and heights == observer.plan.target):
-            return
+def _settled(observer) -> bool:
+    """The last world state and robot states arrived: every step seen once, target reached."""
+    rules = observer.rule_observer()
+    return (rules is not None and not rules.count_problems() and observer.batches_complete
+            and observer.heights() == observer.plan.target)
 
 
 def _fill(summary: TeamSummary, observer, wall: float) -> None:
