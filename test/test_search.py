@@ -22,25 +22,28 @@ def small_ws(seed, p_empty=0.3):
     return Workspace(random_structure(5, 5, 5, p_empty, np.random.default_rng(seed)))
 
 
+def drawn_cycles(state, rng, count):
+    """``count`` random non-tree edges with their tree paths; the caller flips between draws."""
+    for _ in range(count):
+        u, v = state.edges[rng.randrange(len(state.edges))]
+        while (u, v) in state.in_tree:
+            u, v = state.edges[rng.randrange(len(state.edges))]
+        yield (u, v, *state.tree_paths(u, v))
+
+
 @pytest.mark.parametrize('entries', ['corner', 'border'])
 @pytest.mark.parametrize('seed', [0, 1, 2])
 def test_incremental_score_equals_full_recomputation_after_every_flip(entries, seed):
     ws = small_ws(seed, p_empty=0.3 + 0.2 * seed)
     state = TreeSearchState(ws, build_tree(ws, 'mst', seed=seed), entries)
     rng = random.Random(seed)
-    flips = 0
-    while flips < 60:
-        u, v = state.edges[rng.randrange(len(state.edges))]
-        if (u, v) in state.in_tree:
-            continue
-        a, b = state.tree_paths(u, v)
+    for u, v, a, b in drawn_cycles(state, rng, 60):
         x = rng.choice(a + b)
         path, hang = (a[:a.index(x) + 1], v) if x in a else (b[:b.index(x) + 1], u)
         before = state.score
         delta = state.flip_delta(path, hang)
         assert state.score == before
         state.flip(path, hang)
-        flips += 1
         full = TreeDP(ws.target_flat, state.parent, state.dp.root).score
         assert state.score == full == before + delta
         assert state.depth == state.tree().depth
@@ -49,17 +52,12 @@ def test_incremental_score_equals_full_recomputation_after_every_flip(entries, s
 @pytest.mark.parametrize('entries', ['corner', 'border'])
 @pytest.mark.parametrize('seed', [0, 1])
 def test_every_cycle_candidate_scores_its_full_recomputation(entries, seed):
-    # the candidates of one cycle share the climb above the cycle's top: each delta must still
-    # be the full score of its own tree, and scoring must leave the state as it was
+    # the candidates of one cycle reuse each other's re-solves: each delta must still be the
+    # full score of its own tree, and scoring must leave the state as it was
     ws = Workspace(random_structure(7, 7, 6, 0.4, np.random.default_rng(seed)))
     state = TreeSearchState(ws, build_tree(ws, 'mst', seed=seed), entries)
     rng = random.Random(seed)
-    cycles = 0
-    while cycles < 20:
-        u, v = state.edges[rng.randrange(len(state.edges))]
-        if (u, v) in state.in_tree:
-            continue
-        a, b = state.tree_paths(u, v)
+    for u, v, a, b in drawn_cycles(state, rng, 20):
         before, plans = state.score, list(state.plans)
         moves = state.cycle_moves(u, v, a, b)
         assert state.score == before and state.plans == plans
@@ -71,7 +69,6 @@ def test_every_cycle_candidate_scores_its_full_recomputation(entries, seed):
             assert TreeDP(ws.target_flat, parent, state.dp.root).score == before + delta
         path, hang, _, _ = moves[rng.randrange(len(moves))]
         state.flip(path, hang)
-        cycles += 1
 
 
 @pytest.mark.parametrize('entries', ['corner', 'border'])

@@ -8,6 +8,12 @@ reversing its direction. A node's marker plan depends only on its children's pla
 while a node's demands on its parent change. Every candidate is scored by applying the flip and
 undoing it; the undo restores the very plan objects, so the state never drifts.
 
+The candidates of one cycle are scored together (:meth:`TreeSearchState.cycle_moves`): demands
+are interned, so a node whose new demands are the very object an earlier candidate gave it ends
+everything above it as then; the re-solves along the cycle and above its top stop there and
+reuse the earlier result (:class:`CycleScoring`). Most candidates then cost a few node solves
+instead of a walk over the cycle and the top's ancestors (trees are up to 1000 nodes deep).
+
 The search follows the seed: draw a non-tree edge whose endpoints are closer than ``c`` in the
 tree (no filter when ``c`` is None); score every other cycle edge; remove a random strictly
 better one, else the least recently used equal one (random ties), else with probability
