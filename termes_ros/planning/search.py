@@ -159,10 +159,11 @@ class TreeSearchState:
         return a, b
 
     def _reparent(self, nodes: list[int], parents: list[int]) -> None:
+        """Give each of ``nodes`` its new parent (one at a time: each stays in its current
+        parent's children list until moved, so any order works). O(len(nodes) * degree)."""
         children, parent = self.children, self.parent
-        for y in nodes:
-            children[parent[y]].remove(y)
         for y, p in zip(nodes, parents):
+            children[parent[y]].remove(y)
             parent[y] = p
             children[p].append(y)
 
