@@ -10,7 +10,7 @@ import pytest
 
 from termes_ros.cli.main import main
 from termes_ros.planning.errors import TermesInputError
-from termes_ros.planning.expand import DEPTH, LEVEL, ORDERS
+from termes_ros.planning.expand import DEPTH, LEVEL, ORDERS, ROUNDS
 from termes_ros.planning.plan import ADD, Plan, read_plan
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.schedule import plan_index
@@ -62,32 +62,36 @@ def ancestors_at_level_order_heights(plan: Plan) -> bool:
     return True
 
 
+@pytest.mark.parametrize('order', [DEPTH, ROUNDS])
 @pytest.mark.parametrize('kind,entries', VARIANTS)
 @settings(max_examples=25, deadline=None)
 @given(structure=structures(), seed=st.integers(0, 1000))
-def test_depth_order_is_legal_and_has_the_level_order_steps(kind, entries, structure, seed):
+def test_other_orders_are_legal_and_have_the_level_order_steps(
+        order, kind, entries, structure, seed):
     level = make_plan(structure, tree=kind, seed=seed, entries=entries)
-    depth = make_plan(structure, tree=kind, seed=seed, entries=entries, order=DEPTH)
-    result = simulate(depth)
+    other = make_plan(structure, tree=kind, seed=seed, entries=entries, order=order)
+    result = simulate(other)
     assert result.ok, result.error
-    assert [s.id for s in depth.steps] == list(range(len(depth.steps)))
-    assert multiset(depth) == multiset(level)
-    assert [s.wave for s in depth.steps] == [s.wave for s in level.steps]
-    assert (level.extra['order'], depth.extra['order']) == (LEVEL, DEPTH)
-    assert ancestors_at_level_order_heights(depth)
+    assert [s.id for s in other.steps] == list(range(len(other.steps)))
+    assert multiset(other) == multiset(level)
+    assert [s.wave for s in other.steps] == [s.wave for s in level.steps]
+    assert (level.extra['order'], other.extra['order']) == (LEVEL, order)
     assert ancestors_at_level_order_heights(level)
+    if order == DEPTH:
+        assert ancestors_at_level_order_heights(other)
 
 
 @pytest.mark.parametrize('name', ['eiffel_tower', 'empire_state', 'giza_pyramid', 'taj_mahal'])
 @pytest.mark.parametrize('kind', ['rbr', 'bfs'])
-def test_depth_order_on_the_building_models(name, kind):
+def test_other_orders_on_the_building_models(name, kind):
     """bfs on the Empire State broke a depth-first order whose ancestors could stop one block
     short below a static neighbour; rbr is the tree the Table 2 bench plans on."""
     level = make_plan(load_structure(name), tree=kind)
-    depth = make_plan(load_structure(name), tree=kind, order=DEPTH)
-    assert simulate(depth).ok
-    assert multiset(depth) == multiset(level)
-    assert [s.cell for s in depth.steps] != [s.cell for s in level.steps]
+    for order in (DEPTH, ROUNDS):
+        other = make_plan(load_structure(name), tree=kind, order=order)
+        assert simulate(other).ok
+        assert multiset(other) == multiset(level)
+        assert [s.cell for s in other.steps] != [s.cell for s in level.steps]
 
 
 def test_depth_order_finishes_a_subtree_before_its_sibling():
@@ -125,6 +129,6 @@ def test_bench_table2_schedules_both_orders_and_referees_them(capsys):
     assert main(['bench', 'table2', '--models', 'giza_pyramid', '--robots', '3']) == 0
     out = capsys.readouterr().out
     rows = [line.split('|') for line in out.splitlines() if line.startswith('giza_pyramid')]
-    assert len(rows) == 2 and all(len(row) == 6 for row in rows)
-    assert all(col.split()[-1] == 'ok' for row in rows for col in row[1:5])
-    assert 'paper/level, 3 robots' in out and 'paper/depth, 3 robots' in out
+    assert len(rows) == 2 and all(len(row) == 7 for row in rows)
+    assert all(col.split()[-1] == 'ok' for row in rows for col in row[1:6])
+    assert all(f'paper/{order}, 3 robots' in out for order in ORDERS)

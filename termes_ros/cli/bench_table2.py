@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     options = planner_options(args)
     print(f'planner: {options}; time unit = one move, pickup or drop; '
           f'paper and ghost schedules ignore collisions, dag schedules avoid them')
-    paper = ' | '.join(f'{"batches":>7} {label:>11} {"x":>5} {"valid":>6}'
+    paper = ' | '.join(f'{"batches":>7} {label:>12} {"x":>5} {"valid":>6}'
                        for label, rules, _, _ in COLUMNS if rules == PAPER)
     print(f'{"model":<13} {"K":>2} {"steps":>5} | {paper} | {"dag":>6} {"x":>5} '
           f'{"bound":>6} {"/bnd":>5} {"cpb":>6} {"/cpb":>5} {"valid":>6} | '
@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
                 gain = base[label] / sched.makespan if sched.makespan else 1.0
                 speedups.setdefault((label, k), []).append(gain)
                 verdict = _verdict(plan, sched)
-                width = 11 if rules == PAPER else 6
+                width = 12 if rules == PAPER else 6
                 cell = f'{sched.makespan:>{width}} {gain:>5.2f}'
                 if rules == PAPER:
                     cell = f'{len(sched.batches):>7} {cell}'
@@ -105,9 +105,9 @@ def run(args: argparse.Namespace) -> int:
     for label, _, _, _ in COLUMNS:
         for k in robots[1:]:
             gains = speedups[label, k]
-            print(f'{label:>11}, {k} robots: speed-up {min(gains):.2f} .. {max(gains):.2f}')
+            print(f'{label:>12}, {k} robots: speed-up {min(gains):.2f} .. {max(gains):.2f}')
     for k in (2, 3):
         published = [p[0] / p[k - 1] for p in PUBLISHED.values()]
-        print(f'{"published":>11}, {k} robots: speed-up {min(published):.2f} .. '
+        print(f'{"published":>12}, {k} robots: speed-up {min(published):.2f} .. '
               f'{max(published):.2f}')
     return 1 if failed else 0

@@ -42,8 +42,8 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--seed', type=bounded_int(0), default=0, metavar='S',
                         help='seed of every random choice (default: 0)')
     parser.add_argument('--order', choices=ORDERS, default=LEVEL,
-                        help='step order within a wave: level by level, or depth-first '
-                        '(same steps; default: level)')
+                        help='step order within a wave: level by level, depth-first, or in '
+                        'rounds (same steps; default: level)')
     add_search_arguments(parser)
 
 

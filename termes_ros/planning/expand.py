@@ -1,4 +1,4 @@
-"""Expansion of markers into steps: every wave in level order or in depth-first order.
+"""Expansion of markers into steps: every wave in level, depth-first or rounds order.
 
 In wave ``w`` node ``X`` moves between its markers ``lo(X) < hi(X)``. Read in time order, an add
 wave raises ``X`` through the levels ``l = lo .. hi - 1`` (step ``(X, l)`` takes it from ``l``
@@ -29,6 +29,15 @@ still be short of its last block, one step below a static neighbour on the path 
 topological order that always takes the ready step first in tree preorder (in a remove wave:
 the reverse topological order of the reversed constraints, same priority, so execution time is
 depth-first too). O(steps log steps + edges), edges <= steps * (2 * changing ancestors + 1).
+
+``order='rounds'``: a sweep instead. Only the parent's constraints are static (the parent level
+with ``X``, not above it); a step's round is the longest chain of them before it, and the steps
+go in (round, preorder) order, each checked against the heights of its path when its turn
+comes (one whose path is not walkable yet waits). A ramp then rises as a diagonal front: in a
+round an ancestor takes a higher level than its descendants, so consecutive steps are often an
+ancestor and its descendant. It is the lost prototype's order made safe by the check: a wave in
+which no ready step can go (about 1 % of the waves of random structures) falls back to depth
+order.
 """
 
 from __future__ import annotations
@@ -42,7 +51,8 @@ from termes_ros.planning.workspace import Workspace
 
 LEVEL = 'level'
 DEPTH = 'depth'
-ORDERS = (LEVEL, DEPTH)
+ROUNDS = 'rounds'
+ORDERS = (LEVEL, DEPTH, ROUNDS)
 
 Ranges = dict[int, tuple[int, int]]
 
@@ -51,20 +61,27 @@ def expand_steps(ws: Workspace, tree: RootedTree, markers: list[list[int]],
                  order: str = LEVEL) -> list[Step]:
     """The steps of the plan given by global ``markers`` on ``tree``, in execution order.
 
-    ``order`` is ``'level'`` or ``'depth'`` (module docstring); both give the same steps, only
-    their order within a wave differs. A step on ``x`` walks the tree path from the root to
-    ``parent(x)``; the path is empty when ``x`` is the root (the robot acts from the ground).
-    When the tree's root is the virtual ground node (id ``ws.n``), paths start at each cell's
-    own entry.
+    ``order`` is ``'level'``, ``'depth'`` or ``'rounds'`` (module docstring); all give the
+    same steps, only their order within a wave differs. A step on ``x`` walks the tree path
+    from the root to ``parent(x)``; the path is empty when ``x`` is the root (the robot acts
+    from the ground). When the tree's root is the virtual ground node (id ``ws.n``), paths
+    start at each cell's own entry.
     """
     if order not in ORDERS:
         raise TermesInputError(f'order must be one of {", ".join(ORDERS)}, got {order!r}')
-    sequence = _level_order if order == LEVEL else _depth_order
     cells = [ws.cell_of(i) for i in range(ws.n)]
     paths: dict[int, tuple[tuple[int, int], ...]] = {-1: (), ws.n: ()}
     steps: list[Step] = []
     for w, ranges in enumerate(_wave_ranges(markers[:ws.n]), start=1):
-        for v in sequence(tree, ranges, add=bool(w & 1)):
+        add = bool(w & 1)
+        if order == LEVEL:
+            nodes = _level_order(tree, ranges, add)
+        elif order == DEPTH:
+            nodes = _depth_order(tree, ranges, add)
+        else:
+            start = [m[w - 1] if add else m[w] for m in markers[:ws.n]] + [0]
+            nodes = _rounds_order(tree, ranges, add, start)
+        for v in nodes:
             p = tree.parent[v]
             path = paths.get(p)
             if path is None:
@@ -157,6 +174,97 @@ def _depth_order(tree: RootedTree, ranges: Ranges, add: bool) -> list[int]:
     if len(out_nodes) != len(owner):
         raise AssertionError('the depth-order constraints have a cycle')
     return out_nodes
+
+
+def _rounds_order(tree: RootedTree, ranges: Ranges, add: bool, start: list[int]) -> list[int]:
+    """The nodes of one wave's steps in rounds, every step checked against the physics.
+
+    Works in add time (a remove wave is reversed at the end); ``start`` holds every node's
+    height when that add wave starts. Only the parent's constraints are static: ``(X, l - 1)``
+    and ``(P, l - 1)`` before ``(X, l)``, ``(X, l)`` before ``(P, l)`` (the parent at ``l``);
+    a step's round is the longest chain of them before it. The ready step first in (round,
+    preorder, level) whose path is walkable now goes next; one whose path is not waits for the
+    next step. If none can go, the wave falls back to depth order (never seen on the building
+    models). O(steps * ready steps * depth) in the worst case.
+    """
+    first: dict[int, int] = {}
+    owner: list[int] = []
+    for v, (lo, hi) in ranges.items():
+        first[v] = len(owner)
+        owner.extend([v] * (hi - lo))
+    succ: list[list[int]] = [[] for _ in owner]
+    for x, (lo, hi) in ranges.items():
+        p = tree.parent[x]
+        p_lo, p_hi = ranges.get(p, (0, 0))
+        for level in range(lo, hi):
+            s = first[x] + level - lo
+            if level > lo:
+                succ[s - 1].append(s)
+            if p_lo <= level - 1 < p_hi:
+                succ[first[p] + level - 1 - p_lo].append(s)
+            if p_lo <= level < p_hi:
+                succ[s].append(first[p] + level - p_lo)
+    indegree = [0] * len(owner)
+    for out in succ:
+        for b in out:
+            indegree[b] += 1
+    rounds = _rounds(succ, indegree)
+    tin = {v: k for k, v in enumerate(tree.preorder)}
+    height = list(start)
+    parent = tree.parent
+    ground = len(start) - 1
+
+    def walkable(x: int) -> bool:
+        """The path from the entry to ``x``'s parent: heights within 1, the entry at most 1."""
+        v = parent[x]
+        if v < 0 or v == ground:
+            return True
+        while parent[v] >= 0 and parent[v] != ground:
+            if abs(height[v] - height[parent[v]]) > 1:
+                return False
+            v = parent[v]
+        return height[v] <= 1
+
+    def key(s: int) -> tuple[int, int, int, int]:
+        return rounds[s], tin[owner[s]], s - first[owner[s]], s
+
+    ready = [key(s) for s in range(len(owner)) if not indegree[s]]
+    heapq.heapify(ready)
+    out_nodes: list[int] = []
+    waiting: list[tuple[int, int, int, int]] = []
+    while ready:
+        item = heapq.heappop(ready)
+        s = item[-1]
+        if not walkable(owner[s]):
+            waiting.append(item)
+            continue
+        out_nodes.append(owner[s])
+        height[owner[s]] += 1
+        for b in succ[s]:
+            indegree[b] -= 1
+            if not indegree[b]:
+                heapq.heappush(ready, key(b))
+        for item in waiting:
+            heapq.heappush(ready, item)
+        waiting.clear()
+    if len(out_nodes) != len(owner):
+        return _depth_order(tree, ranges, add)
+    return out_nodes if add else out_nodes[::-1]
+
+
+def _rounds(succ: list[list[int]], indegree: list[int]) -> list[int]:
+    """Every step's round: one more than the latest round of the steps it waits for. O(edges)."""
+    left = list(indegree)
+    rounds = [0] * len(succ)
+    todo = [s for s, d in enumerate(left) if not d]
+    while todo:
+        a = todo.pop()
+        for b in succ[a]:
+            rounds[b] = max(rounds[b], rounds[a] + 1)
+            left[b] -= 1
+            if not left[b]:
+                todo.append(b)
+    return rounds
 
 
 def _changing_ancestors(tree: RootedTree, ranges: Ranges) -> dict[int, int]:
