@@ -120,11 +120,7 @@ def _depth_order(tree: RootedTree, ranges: Ranges, add: bool) -> list[int]:
     Steps are numbered ``first[v] + l - lo(v)``; Kahn's algorithm with a heap keyed by
     (preorder index, level) (level descending in a remove wave, on the reversed constraints).
     """
-    first: dict[int, int] = {}
-    owner: list[int] = []
-    for v, (lo, hi) in ranges.items():
-        first[v] = len(owner)
-        owner.extend([v] * (hi - lo))
+    first, owner = _number_steps(ranges)
     succ: list[list[int]] = [[] for _ in owner]
 
     def edge(a: int, b: int) -> None:
@@ -150,10 +146,7 @@ def _depth_order(tree: RootedTree, ranges: Ranges, add: bool) -> list[int]:
                 edge(first[a] + level - 1 - a_lo, first[x] + level - lo)
                 edge(first[x] + level - lo, first[a] + level - a_lo)
             a = up[a]
-    indegree = [0] * len(owner)
-    for out in succ:
-        for b in out:
-            indegree[b] += 1
+    indegree = _indegrees(succ)
     tin = {v: k for k, v in enumerate(tree.preorder)}
     sign = 1 if add else -1
 
@@ -184,14 +177,10 @@ def _rounds_order(tree: RootedTree, ranges: Ranges, add: bool, start: list[int])
     and ``(P, l - 1)`` before ``(X, l)``, ``(X, l)`` before ``(P, l)`` (the parent at ``l``);
     a step's round is the longest chain of them before it. The ready step first in (round,
     preorder, level) whose path is walkable now goes next; one whose path is not waits for the
-    next step. If none can go, the wave falls back to depth order (never seen on the building
-    models). O(steps * ready steps * depth) in the worst case.
+    next step. If none can go, the wave falls back to depth order (about 1 % of the waves of
+    random structures). O(steps * ready steps * depth) in the worst case.
     """
-    first: dict[int, int] = {}
-    owner: list[int] = []
-    for v, (lo, hi) in ranges.items():
-        first[v] = len(owner)
-        owner.extend([v] * (hi - lo))
+    first, owner = _number_steps(ranges)
     succ: list[list[int]] = [[] for _ in owner]
     for x, (lo, hi) in ranges.items():
         p = tree.parent[x]
@@ -204,10 +193,7 @@ def _rounds_order(tree: RootedTree, ranges: Ranges, add: bool, start: list[int])
                 succ[first[p] + level - 1 - p_lo].append(s)
             if p_lo <= level < p_hi:
                 succ[s].append(first[p] + level - p_lo)
-    indegree = [0] * len(owner)
-    for out in succ:
-        for b in out:
-            indegree[b] += 1
+    indegree = _indegrees(succ)
     rounds = _rounds(succ, indegree)
     tin = {v: k for k, v in enumerate(tree.preorder)}
     height = list(start)
@@ -250,6 +236,25 @@ def _rounds_order(tree: RootedTree, ranges: Ranges, add: bool, start: list[int])
     if len(out_nodes) != len(owner):
         return _depth_order(tree, ranges, add)
     return out_nodes if add else out_nodes[::-1]
+
+
+def _number_steps(ranges: Ranges) -> tuple[dict[int, int], list[int]]:
+    """Step ``(v, l)`` of a wave is number ``first[v] + l - lo(v)``; ``owner`` maps it to ``v``."""
+    first: dict[int, int] = {}
+    owner: list[int] = []
+    for v, (lo, hi) in ranges.items():
+        first[v] = len(owner)
+        owner.extend([v] * (hi - lo))
+    return first, owner
+
+
+def _indegrees(succ: list[list[int]]) -> list[int]:
+    """How many steps each step waits for. O(edges)."""
+    indegree = [0] * len(succ)
+    for out in succ:
+        for b in out:
+            indegree[b] += 1
+    return indegree
 
 
 def _rounds(succ: list[list[int]], indegree: list[int]) -> list[int]:
