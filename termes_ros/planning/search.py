@@ -267,6 +267,7 @@ class TreeSearchState:
             y = parent[y]
 
     def _undo(self, record: tuple[int, list, list[int], list[int]]) -> None:
+        """Restore the plans, score and parents an :meth:`_apply` changed. O(its log)."""
         delta, log, path, old_parents = record
         plans = self.plans
         for y, old in reversed(log):
@@ -333,8 +334,8 @@ def local_search(ws: Workspace, tree: RootedTree, max_flips: int, cycle_filter: 
 
     ``max_iterations`` (default ``50 * max_flips + 1000``) bounds the draws, flips or not, so a
     search stuck where no move is accepted still ends. ``progress(flips, score, best)`` is called
-    after every flip. Cost per iteration: one re-solve per cycle edge, each O(reversed path +
-    climbing ancestors) node solves.
+    after every flip. Cost per iteration: the cycle's candidates scored together
+    (:meth:`TreeSearchState.cycle_moves`), then one flip of O(cycle length + climb) node solves.
     """
     if max_flips < 0:
         raise TermesInputError(f'the number of flips must be non-negative, got {max_flips}')
