@@ -151,19 +151,22 @@ EXTRA_DELAYS = 2
 
 
 def _cheapest_delay(bounds: tuple[list, list, list, list, list], kid: NodePlan, d0: int,
-                    target: int, cap: int) -> int:
+                    target: int, cap: int) -> tuple[int, tuple, tuple | None]:
     """Among the delays ``d0, d0 + 2, ...`` the one giving the parent its cheapest markers.
 
     Only for the second and later children: delaying the first one alone never helps.
+    Returns the delay, the bounds with ``kid`` merged at it and their :func:`_markers_dp`
+    (None when no delay tried has markers), so the last child's DP is not run twice.
     """
-    best_d, best = d0, INF
+    best_d, best, best_bounds, best_solved = d0, INF, None, None
     for d in range(d0, d0 + 2 * EXTRA_DELAYS + 1, 2):
         trial = tuple(list(x) for x in bounds)
         _merge(trial, kid, d)
-        solved = _markers_dp(trial[0], trial[1], trial[2], target, cap, backtrack=False)
-        if solved is not None and solved[0] < best:
-            best_d, best = d, solved[0]
-    return best_d
+        solved = _markers_dp(trial[0], trial[1], trial[2], target, cap)
+        if best_bounds is None or solved is not None and solved[0] < best:
+            best_d, best_bounds, best_solved = d, trial, solved
+            best = INF if solved is None else solved[0]
+    return best_d, best_bounds, best_solved
 
 
 def _trial(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int,
@@ -175,13 +178,13 @@ def _trial(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int,
 
 
 def _markers_dp(lo_b: list[int], a_b: list[int], b_b: list[int], target: int,
-                cap: int, backtrack: bool = True) -> tuple[int, list[int] | None] | None:
+                cap: int) -> tuple[float, list[list[int]], int] | None:
     """Cheapest markers ``m[0..K']`` under the bounds, ``K' in {K, K+1, K+2}``; None if none.
 
     Minimises the total ascent (``sum |changes| = 2 * ascent - target``) by a DP over waves
     and heights ``0..cap``; ties prefer the shortest plan, then the smallest change per wave.
-    Returns ``(2 * ascent - target + K' / (K + 3), markers or None)``: the fraction ranks
-    equal costs by plan length. O(K * cap).
+    Returns ``(2 * ascent - target + K' / (K + 3), table, K')``: the fraction ranks equal
+    costs by plan length; :func:`_backtrack` reads the markers from the table. O(K * cap).
     """
     k = len(lo_b) - 1
     f = [INF] * (cap + 1)
@@ -229,7 +232,7 @@ def _markers_dp(lo_b: list[int], a_b: list[int], b_b: list[int], target: int,
     if best_k < 0:
         return None
     cost = 2 * best - target + best_k / (k + 3)
-    return cost, _backtrack(table, lo_b, a_b, best_k, target) if backtrack else None
+    return cost, table, best_k
 
 
 def _backtrack(table: list[list[int]], lo_b: list[int], a_b: list[int], kk: int,
@@ -274,15 +277,18 @@ def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodeP
             d += 2
             if d > len(bounds[0]) + 1:
                 raise TermesInputError('padding too small: no ramp reaches the entry cell')
+        solved = None
         if delays and EXTRA_DELAYS:
-            d = _cheapest_delay(bounds, kid, d, target, cap)
-        _merge(bounds, kid, d)
+            d, bounds, solved = _cheapest_delay(bounds, kid, d, target, cap)
+        else:
+            _merge(bounds, kid, d)
         delays.append((child, d))
     lo_b, a_b, b_b, top_b, act = bounds
-    solved = _markers_dp(lo_b, a_b, b_b, target, cap)
+    if solved is None:
+        solved = _markers_dp(lo_b, a_b, b_b, target, cap)
     if solved is None:
         raise TermesInputError('padding too small: no ramp reaches the entry cell')
-    m = solved[1]
+    m = _backtrack(solved[1], lo_b, a_b, solved[2], target)
     k = len(lo_b) - 1
     req: list = [None] * len(m)
     cost = 0
