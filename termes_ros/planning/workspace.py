@@ -12,6 +12,7 @@ import networkx as nx
 import numpy as np
 
 from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.structure import validate_structure
 
 
 def default_pad(structure: np.ndarray) -> int:
@@ -23,27 +24,11 @@ def default_pad(structure: np.ndarray) -> int:
     return int(np.max(structure)) if structure.size else 0
 
 
-def as_structure(structure: object) -> np.ndarray:
-    """``structure`` as a 2-D int64 array of heights; TermesInputError if it is not one."""
-    try:
-        arr = np.asarray(structure)
-    except (TypeError, ValueError):
-        raise TermesInputError('structure must be a matrix of non-negative integers') from None
-    if arr.ndim != 2 or arr.size == 0:
-        raise TermesInputError('structure must be a non-empty 2-D matrix')
-    if arr.dtype.kind not in 'iu':
-        if arr.dtype.kind != 'f' or not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):
-            raise TermesInputError('structure heights must be integers')
-    if np.any(arr < 0):
-        raise TermesInputError('structure heights must be non-negative')
-    return arr.astype(np.int64)
-
-
 class Workspace:
     """A structure padded by ``pad`` rings of zeros; nodes are cell ids, edges 4-adjacency."""
 
     def __init__(self, structure: object, pad: int | None = None) -> None:
-        self.structure = as_structure(structure)
+        self.structure = validate_structure(structure)
         if pad is None:
             pad = default_pad(self.structure)
         if isinstance(pad, bool) or not isinstance(pad, (int, np.integer)) or pad < 0:
