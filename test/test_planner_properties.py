@@ -7,7 +7,7 @@ import pytest
 from termes_ros.planning.markers import TreeDP
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.simulate import simulate
-from termes_ros.planning.trees import TREE_KINDS, build_tree
+from termes_ros.planning.trees import ROOTED_KINDS, TREE_KINDS, build_tree
 from termes_ros.planning.workspace import Workspace
 
 
@@ -48,7 +48,7 @@ def test_any_border_root_and_larger_padding(structure, data):
     border = [(r, c) for r in range(rows) for c in range(cols)
               if r in (0, rows - 1) or c in (0, cols - 1)]
     root = data.draw(st.sampled_from(border))
-    plan = make_plan(structure, tree=data.draw(st.sampled_from(TREE_KINDS)), pad=pad, root=root)
+    plan = make_plan(structure, tree=data.draw(st.sampled_from(ROOTED_KINDS)), pad=pad, root=root)
     assert plan.entries == [root]
     assert all(s.path[0] == root if s.path else s.cell == root for s in plan.steps)
     assert simulate(plan).ok

@@ -17,8 +17,17 @@ Tree kinds (``build_tree``):
   Measured against MST by ``termes bench trees``.
 - ``bfs``: breadth-first tree from the root, neighbour order shuffled (seeded).
 - ``random``: uniform random spanning tree (Wilson's algorithm, seeded).
+- ``rays``: a spanning *forest* for parallel, short trips (ours). Its root is the virtual ground
+  node ``ws.n`` and every border cell is an entry. It is the multi-source breadth-first tree from
+  the border: a cell at ring distance ``d = min(r, c, rows - 1 - r, cols - 1 - c)`` hangs off its
+  neighbour at ``d - 1``, the one towards its nearest side, so the tree is straight rays from
+  each side inwards, a tall feature's ramp runs along its own ray to its nearest side, and
+  different regions enter from different border cells. A cell nearest to two sides (on the
+  grid's diagonals, always a leaf) hangs off the closer neighbour with the smaller ``|dH|``,
+  ties seeded. Short trips through many entries shorten the multi-robot schedules' critical
+  path; the plans have more steps than on ``rbr`` (``docs/schedule.md``).
 
-Every tree is rooted at a border cell of the padded grid (the corner by default): the entry.
+Every other tree is rooted at a border cell of the padded grid (the corner by default): the entry.
 """
 
 from __future__ import annotations
@@ -33,7 +42,10 @@ import numpy as np
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.workspace import Workspace
 
-TREE_KINDS = ('mst', 'rbr', 'rmst', 'bfs', 'random')
+TREE_KINDS = ('mst', 'rbr', 'rmst', 'bfs', 'random', 'rays')
+FOREST_KINDS = ('rays',)
+"""Kinds rooted at the ground node (every border cell an entry); they take no ``root``."""
+ROOTED_KINDS = tuple(k for k in TREE_KINDS if k not in FOREST_KINDS)
 RMST_DRAWS = 12
 
 
@@ -237,6 +249,24 @@ def _wilson_edges(ws: Workspace, root: int, rng: random.Random) -> list[tuple[in
     return out
 
 
+def _rays(ws: Workspace, rng: random.Random) -> RootedTree:
+    """The ``rays`` forest under the ground node ``ws.n`` (see the module doc). O(n)."""
+    rows, cols, h = ws.rows, ws.cols, ws.target_flat
+
+    def ring(i: int) -> int:
+        r, c = divmod(i, cols)
+        return min(r, c, rows - 1 - r, cols - 1 - c)
+
+    ground = ws.n
+    parent = [ground] * ws.n + [-1]
+    for i in range(ws.n):
+        d = ring(i)
+        if d:
+            closer = [w for w in ws.neighbors(i) if ring(w) == d - 1]
+            parent[i] = min(closer, key=lambda w: (abs(h[w] - h[i]), rng.random()))
+    return RootedTree(parent, ground)
+
+
 def _rmst(ws: Workspace, root: int, seed: int) -> RootedTree:
     """The cheapest (by tree score) of ``RMST_DRAWS`` reweighted MSTs (see the module doc)."""
     from termes_ros.planning.markers import tree_score
@@ -259,9 +289,15 @@ def build_tree(ws: Workspace, kind: str = 'mst', seed: int = 0,
                root: tuple[int, int] | int | None = None) -> RootedTree:
     """A spanning tree of ``ws`` of the given kind, rooted at ``root`` (a border cell or id).
 
-    Every random choice comes from ``seed``. TermesInputError for an unknown kind or a root off
-    the border.
+    A kind of ``FOREST_KINDS`` spans the grid plus the ground node ``ws.n``, its root, and takes
+    no ``root``. Every random choice comes from ``seed``. TermesInputError for an unknown kind,
+    a root off the border, or a root given to a forest.
     """
+    if kind in FOREST_KINDS:
+        if root is not None:
+            raise TermesInputError(f'tree {kind!r} enters from every border cell: '
+                                   'it takes no root')
+        return _rays(ws, random.Random(seed))
     if isinstance(root, (int, np.integer)):
         root = ws.cell_of(int(root))
     root_id = ws.root_id(root)
