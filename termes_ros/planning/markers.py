@@ -87,38 +87,6 @@ def _zeros(length: int) -> list[int]:
     return z
 
 
-def _feasible(lo_b: list[int], a_b: list[int], b_b: list[int], k: int, cap: int) -> bool:
-    """Whether markers exist for waves 1..k under merged bounds (interval propagation, O(k))."""
-    s1 = s2 = 0
-    for j in range(1, k + 1):
-        if j & 1:
-            if s1 > lo_b[j] or s1 > s2:
-                return False
-            a = a_b[j]
-            if a > s1:
-                s1 = a
-            b = b_b[j]
-            s2 = cap if b > cap else b
-            if s1 > s2:
-                return False
-        else:
-            a = a_b[j]
-            if a > s1:
-                s1 = a
-            b = b_b[j]
-            if b < s2:
-                s2 = b
-            if s1 > s2:
-                return False
-            lo = lo_b[j]
-            if lo < s2:
-                s2 = lo
-            if s2 < 0:
-                return False
-            s1 = 0
-    return True
-
-
 def _merge(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int) -> None:
     """Merge ``kid``'s demands, delayed by ``d`` waves, into ``bounds`` (extending them)."""
     lo_b, a_b, b_b, top_b, act = bounds
@@ -147,113 +115,139 @@ def _merge(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int) -
             top_b[w] = r[3]
 
 
-EXTRA_DELAYS = 2
+def _markers_dp(bounds: tuple[list, list, list, list, list], target: int, cap: int,
+                kid: NodePlan | None = None, d: int = 0,
+                picks: list[int] | None = None) -> tuple[float, int] | None:
+    """Cheapest markers ``m[0..K']`` under ``bounds`` (with ``kid`` merged at delay ``d``).
 
+    ``K' in {K, K+1, K+2}`` for the ``K`` waves of the merged bounds. The markers rise in odd
+    waves and fall in even ones within the per-wave bounds; the DP minimises the total ascent
+    (``sum |changes| = 2 * ascent - target``); ties prefer the shortest plan, then the smallest
+    change per wave. The cheapest ascent to reach height ``h`` after wave ``j`` always has the
+    form ``c + max(0, h - x)`` on an interval ``[s1, s2]`` of reachable heights (a rise from
+    below ``x`` is free of extra cost, a fall is free), so each wave updates four integers:
+    O(K), no height table. ``kid`` is read in place, so trying a delay copies nothing.
 
-def _cheapest_delay(bounds: tuple[list, list, list, list, list], kid: NodePlan, d0: int,
-                    target: int, cap: int) -> tuple[int, tuple, tuple | None]:
-    """Among the delays ``d0, d0 + 2, ...`` the one giving the parent its cheapest markers.
-
-    Only for the second and later children: delaying the first one alone never helps.
-    Returns the delay, the bounds with ``kid`` merged at it and their :func:`_markers_dp`
-    (None when no delay tried has markers), so the last child's DP is not run twice.
+    Returns None when no markers exist for waves ``1..K`` (the bounds conflict), else
+    ``(2 * ascent - target + K' / (K + 3), K')``: the fraction ranks equal costs by plan length;
+    ``(INF, -1)`` when the target is out of reach after ``K + 2`` waves. ``picks`` (if given)
+    receives, per wave, what :func:`_backtrack` needs to read the markers.
     """
-    best_d, best, best_bounds, best_solved = d0, INF, None, None
-    for d in range(d0, d0 + 2 * EXTRA_DELAYS + 1, 2):
-        trial = tuple(list(x) for x in bounds)
-        _merge(trial, kid, d)
-        solved = _markers_dp(trial[0], trial[1], trial[2], target, cap)
-        if best_bounds is None or solved is not None and solved[0] < best:
-            best_d, best_bounds, best_solved = d, trial, solved
-            best = INF if solved is None else solved[0]
-    return best_d, best_bounds, best_solved
-
-
-def _trial(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int,
-           cap: int) -> bool:
-    """Whether the parent stays feasible with ``kid`` placed at delay ``d``."""
-    trial = tuple(list(x) for x in bounds)
-    _merge(trial, kid, d)
-    return _feasible(trial[0], trial[1], trial[2], len(trial[0]) - 1, cap)
-
-
-def _markers_dp(lo_b: list[int], a_b: list[int], b_b: list[int], target: int,
-                cap: int) -> tuple[float, list[list[int]], int] | None:
-    """Cheapest markers ``m[0..K']`` under the bounds, ``K' in {K, K+1, K+2}``; None if none.
-
-    Minimises the total ascent (``sum |changes| = 2 * ascent - target``) by a DP over waves
-    and heights ``0..cap``; ties prefer the shortest plan, then the smallest change per wave.
-    Returns ``(2 * ascent - target + K' / (K + 3), table, K')``: the fraction ranks equal
-    costs by plan length; :func:`_backtrack` reads the markers from the table. O(K * cap).
-    """
-    k = len(lo_b) - 1
-    f = [INF] * (cap + 1)
-    f[0] = 0
-    table = [f]
-    s1 = s2 = 0
+    lo_b, a_b, b_b = bounds[0], bounds[1], bounds[2]
+    nb = len(lo_b)
+    k = nb - 1
+    kreq: list = []
+    kd = 0
+    if kid is not None:
+        kreq = kid.req
+        kd = d + kid.waves
+        if kd > k:
+            k = kd
+    c = x = s1 = s2 = 0
     best_k, best = -1, INF
     for j in range(1, k + 3):
-        lo, a, b = (lo_b[j], a_b[j], b_b[j]) if j <= k else (INF, -1, INF)
-        g = [INF] * (cap + 1)
-        if j & 1:
-            e = min(s2, lo)
-            low = max(a, s1)
-            high = min(b, cap)
-            if s1 > e or low > high:
-                return None
-            run = INF
-            for h in range(s1, high + 1):
-                if h <= e:
-                    x = f[h] - h
-                    if x < run:
-                        run = x
-                if h >= low:
-                    g[h] = run + h
-            s1, s2 = low, high
+        if j < nb:
+            lo, a, b = lo_b[j], a_b[j], b_b[j]
         else:
-            ha = max(s1, a)
-            hb = min(s2, b)
-            top = min(lo, hb)
-            if ha > hb or top < 0:
+            lo, a, b = INF, -1, INF
+        if d < j <= kd:
+            r = kreq[j - d]
+            if r is not None:
+                if r[0] < lo:
+                    lo = r[0]
+                if r[1] > a:
+                    a = r[1]
+                if r[2] < b:
+                    b = r[2]
+        if j & 1:
+            e = s2 if s2 < lo else lo
+            if s1 > e:
                 return None
-            run = INF
-            for h in range(hb, -1, -1):
-                if h >= ha:
-                    x = f[h]
-                    if x < run:
-                        run = x
-                if h <= top:
-                    g[h] = run
-            s1, s2 = 0, top
-        f = g
-        table.append(f)
-        if j >= k and s1 <= target <= s2 and f[target] < best:
-            best_k, best = j, f[target]
+            if a > s1:
+                s1 = a
+            s2 = cap if b > cap else b
+            if s1 > s2:
+                return None
+            if e < x:
+                x = e
+            pick = e
+        else:
+            if a > s1:
+                s1 = a
+            if b < s2:
+                s2 = b
+            if s1 > s2:
+                return None
+            if lo < s2:
+                s2 = lo
+            if s2 < 0:
+                return None
+            if s1 > x:
+                c += s1 - x
+                x = s1
+            pick = s1
+            s1 = 0
+        if picks is not None:
+            picks.append(pick)
+        if j >= k and s1 <= target <= s2:
+            f = c + target - x if target > x else c
+            if f < best:
+                best_k, best = j, f
     if best_k < 0:
-        return None
-    cost = 2 * best - target + best_k / (k + 3)
-    return cost, table, best_k
+        return INF, -1
+    return 2 * best - target + best_k / (k + 3), best_k
 
 
-def _backtrack(table: list[list[int]], lo_b: list[int], a_b: list[int], kk: int,
-               target: int) -> list[int]:
-    """Markers of a cheapest plan ending at ``target`` after ``kk`` waves, from the DP table."""
-    k = len(lo_b) - 1
+def _backtrack(picks: list[int], kk: int, target: int) -> list[int]:
+    """Markers of a cheapest plan ending at ``target`` after ``kk`` waves.
+
+    ``picks[j - 1]`` is what :func:`_markers_dp` recorded for wave ``j``: the highest height
+    the markers may come from before a rise, the lowest before a fall. O(kk).
+    """
     m = [0] * (kk + 1)
     h = target
     m[kk] = h
     for j in range(kk, 0, -1):
-        prev, cur = table[j - 1], table[j][h]
+        p = picks[j - 1]
         if j & 1:
-            hp = min(h, lo_b[j] if j <= k else INF)
-            while prev[hp] - hp + h != cur:
-                hp -= 1
-        else:
-            hp = max(h, a_b[j] if j <= k else -1)
-            while prev[hp] != cur:
-                hp += 1
-        m[j - 1] = h = hp
+            if p < h:
+                h = p
+        elif p > h:
+            h = p
+        m[j - 1] = h
     return m
+
+
+EXTRA_DELAYS = 2
+
+
+def _place(bounds: tuple[list, list, list, list, list], kid: NodePlan, first: bool,
+           target: int, cap: int, picks: list[int]) -> tuple[int, int]:
+    """The delay of ``kid`` on its parent's clock; merges it into ``bounds`` there.
+
+    The smallest even delay that keeps the parent feasible; for the second and later children
+    the cheapest for the parent of it and the next ``EXTRA_DELAYS`` even delays (delaying the
+    first child alone never helps). Returns the delay and the parent's plan length for these
+    bounds (-1: no markers reach the target), whose :func:`_markers_dp` picks fill ``picks``,
+    so the last child's DP is the node's. TermesInputError when no delay is feasible.
+    """
+    d = 0
+    trial: list[int] = []
+    while (solved := _markers_dp(bounds, target, cap, kid, d, trial)) is None:
+        d += 2
+        trial = []
+        if d > len(bounds[0]) + 1:
+            raise TermesInputError('padding too small: no ramp reaches the entry cell')
+    best_picks = trial
+    if not first:
+        for extra in range(d + 2, d + 2 * EXTRA_DELAYS + 1, 2):
+            trial = []
+            tried = _markers_dp(bounds, target, cap, kid, extra, trial)
+            if tried is not None and tried[0] < solved[0]:
+                d, solved, best_picks = extra, tried, trial
+    _merge(bounds, kid, d)
+    picks[:] = best_picks
+    return d, solved[1]
 
 
 def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodePlan | None:
@@ -270,25 +264,15 @@ def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodeP
         return NodePlan([0, target], [None, (0, target - 1, INF, target - 1)], target, [])
     kids = sorted(kids, key=lambda ck: (-ck[1].waves, ck[0]))
     bounds: tuple[list, list, list, list, list] = ([INF], [-1], [INF], [-1], [False])
+    picks: list[int] = []
     delays = []
-    for child, kid in kids:
-        d = 0
-        while not _trial(bounds, kid, d, cap):
-            d += 2
-            if d > len(bounds[0]) + 1:
-                raise TermesInputError('padding too small: no ramp reaches the entry cell')
-        solved = None
-        if delays and EXTRA_DELAYS:
-            d, bounds, solved = _cheapest_delay(bounds, kid, d, target, cap)
-        else:
-            _merge(bounds, kid, d)
+    for i, (child, kid) in enumerate(kids):
+        d, kk = _place(bounds, kid, i == 0, target, cap, picks)
         delays.append((child, d))
-    lo_b, a_b, b_b, top_b, act = bounds
-    if solved is None:
-        solved = _markers_dp(lo_b, a_b, b_b, target, cap)
-    if solved is None:
+    if kk < 0:
         raise TermesInputError('padding too small: no ramp reaches the entry cell')
-    m = _backtrack(solved[1], lo_b, a_b, solved[2], target)
+    m = _backtrack(picks, kk, target)
+    lo_b, a_b, b_b, top_b, act = bounds
     k = len(lo_b) - 1
     req: list = [None] * len(m)
     cost = 0
@@ -357,7 +341,14 @@ class TreeDP:
         relaying a relay (O(1), see :func:`relay_plan`).
         """
         plans = self.plans
-        kids = [(c, plans[c]) for c in self.children[v] if plans[c] is not None]
+        children = self.children[v]
+        if len(children) == 1 and self.target[v] == 0 and v != self.ground:
+            kid = plans[children[0]]
+            if kid is None:
+                return None
+            if kid.relay:
+                return NodePlan(kid.m, kid.req, 0, [(children[0], 0)], relay=True)
+        kids = [(c, plans[c]) for c in children if plans[c] is not None]
         if v == self.ground:
             return ground_plan(kids)
         if self.target[v] == 0 and len(kids) <= 1:

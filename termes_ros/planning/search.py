@@ -83,7 +83,7 @@ def _changed(old: NodePlan | None, new: NodePlan | None) -> bool:
 
 
 class CycleScoring:
-    """Work shared by the candidates of one cycle while they are scored (tree unchanged).
+    """Work shared by the candidates of one cycle while they are scored.
 
     ``top``: the cycle's top; ``above``: score change above it per new demands of ``top``
     (:meth:`TreeSearchState._climb`); ``runs``: for the current side, the memos of
@@ -168,32 +168,37 @@ class TreeSearchState:
             children[p].append(y)
 
     def _apply(self, side: list[int], i: int, other: list[int],
-               shared: CycleScoring | None = None) -> tuple[int, list, list[int], list[int]]:
-        """Flip the cycle of ``side`` and ``other`` (:meth:`tree_paths`) at ``side[i]``.
-
-        ``side[i]``'s subtree is re-hung via ``side[0]`` onto ``other[0]`` (the top when
-        ``other`` is empty); re-solves the reversed path ``side[i], ..., side[0]``, then
-        ``other`` and ``side[i + 1:]`` while their demands change, then the top and its
-        ancestors. Returns the undo record (score change, plan log, path, old parents of the
-        path). With ``shared`` (scoring only) work done for earlier candidates of the same
-        cycle is reused. O(cycle length + climbed nodes) node solves, usually far fewer with
-        ``shared``.
+               top: int) -> tuple[int, list, list[int], list[int]]:
+        """Flip the cycle of ``side`` and ``other`` (:meth:`tree_paths`, common top ``top``) at
+        ``side[i]``: re-hang ``side[i]``'s subtree via ``side[0]`` onto ``other[0]`` (``top``
+        when ``other`` is empty) and re-score. Returns the undo record (score change, plan
+        log, path, old parents of the path). O(cycle length + climbed nodes) node solves.
         """
-        parent = self.parent
-        top = parent[side[-1]]
         path = side[:i + 1]
-        old_parents = [parent[y] for y in path]
+        old_parents = [self.parent[y] for y in path]
         self._reparent(path, [other[0] if other else top] + path[:-1])
+        delta, log = self._rescore(side, i, other, top)
+        return delta, log, path, old_parents
+
+    def _rescore(self, side: list[int], i: int, other: list[int], top: int,
+                 shared: CycleScoring | None = None) -> tuple[int, list]:
+        """Re-solve what the flip at ``side[i]`` changes, the tree already re-hung.
+
+        The reversed path ``side[i], ..., side[0]``, then ``other`` and ``side[i + 1:]`` while
+        their demands change, then ``top`` and its ancestors. Returns the score change (also
+        applied to the score) and the log of replaced plans. With ``shared`` (scoring only)
+        work done for earlier candidates of the same cycle is reused.
+        """
         memos = shared.runs if shared is not None else (None, None, None)
         log: list = []
-        delta = self._run(path[::-1], log, memos[0], False)[0]
+        delta = self._run(side[i::-1], log, memos[0], False)[0]
         d_other, reach_other = self._run(other, log, memos[1], True)
         d_side, reach_side = self._run(side[i + 1:], log, memos[2], True)
         delta += d_other + d_side
         if reach_other or reach_side:
             delta += self._climb(top, log, shared)
         self.dp.score += delta
-        return delta, log, path, old_parents
+        return delta, log
 
     def _run(self, nodes: list[int], log: list, memo: dict | None,
              stop: bool) -> tuple[int, bool]:
@@ -266,13 +271,17 @@ class TreeSearchState:
                 return delta + hit[1]
             y = parent[y]
 
-    def _undo(self, record: tuple[int, list, list[int], list[int]]) -> None:
-        """Restore the plans, score and parents an :meth:`_apply` changed. O(its log)."""
-        delta, log, path, old_parents = record
+    def _restore(self, delta: int, log: list) -> None:
+        """Put back the plans and score a :meth:`_rescore` changed. O(its log)."""
         plans = self.plans
         for y, old in reversed(log):
             plans[y] = old
         self.dp.score -= delta
+
+    def _undo(self, record: tuple[int, list, list[int], list[int]]) -> None:
+        """Restore the plans, score and parents an :meth:`_apply` changed. O(its log)."""
+        delta, log, path, old_parents = record
+        self._restore(delta, log)
         self._reparent(path, old_parents)
 
     def flip_delta(self, path: list[int], hang: int) -> int:
@@ -281,7 +290,7 @@ class TreeSearchState:
         The state is left as it was. O(cycle length + climbed nodes) node solves.
         """
         side, other = self.tree_paths(path[0], hang)
-        record = self._apply(side, len(path) - 1, other)
+        record = self._apply(side, len(path) - 1, other, self._top(side, other))
         self._undo(record)
         return record[0]
 
@@ -290,30 +299,40 @@ class TreeSearchState:
         """Every flip adding the non-tree edge ``(u, v)``, scored: ``(path, hang, removed
         edge, score change)`` for each tree edge of the cycle, side ``a`` first.
 
-        ``a``, ``b`` are :meth:`tree_paths` ``(u, v)``. The candidates share work through a
+        ``a``, ``b`` are :meth:`tree_paths` ``(u, v)``. Side by side, candidate ``i`` is
+        candidate ``i - 1`` with one more node re-hung, so the tree is edited once per node,
+        not once per candidate, and restored at the end. The candidates share work through a
         :class:`CycleScoring`: O(cycle length ** 2 + climb) node solves at worst, close to
         O(cycle length + climb) when reversed paths and climbs soon reach demands seen before.
         """
         parent = self.parent
-        top = parent[a[-1]] if a else parent[b[-1]]
+        top = self._top(a, b)
         shared = CycleScoring(top)
         moves = []
         for side, other in ((a, b), (b, a)):
             shared.runs = ({}, {}, {})
             hang = other[0] if other else top
+            old_parents = []
             for i, x in enumerate(side):
-                record = self._apply(side, i, other, shared)
-                self._undo(record)
-                moves.append((record[2], hang, (min(x, parent[x]), max(x, parent[x])),
-                              record[0]))
+                old_parents.append(parent[x])
+                self._reparent([x], [side[i - 1] if i else hang])
+                delta, log = self._rescore(side, i, other, top, shared)
+                self._restore(delta, log)
+                moves.append((side[:i + 1], hang, (min(x, old_parents[i]), max(x, old_parents[i])),
+                              delta))
+            self._reparent(side[::-1], old_parents[::-1])
         return moves
+
+    def _top(self, a: list[int], b: list[int]) -> int:
+        """The common top of the cycle of two :meth:`tree_paths`."""
+        return self.parent[a[-1]] if a else self.parent[b[-1]]
 
     def flip(self, path: list[int], hang: int) -> None:
         """Commit the flip (see :meth:`flip_delta`), updating tree edges and depths."""
         x = path[-1]
         removed = (min(x, self.parent[x]), max(x, self.parent[x]))
         side, other = self.tree_paths(path[0], hang)
-        self._apply(side, len(path) - 1, other)
+        self._apply(side, len(path) - 1, other, self._top(side, other))
         self.in_tree.discard(removed)
         self.in_tree.add((min(path[0], hang), max(path[0], hang)))
         depth, children = self.depth, self.children
