@@ -129,6 +129,9 @@ def test_bench_table2_schedules_both_orders_and_referees_them(capsys):
     assert main(['bench', 'table2', '--models', 'giza_pyramid', '--robots', '3']) == 0
     out = capsys.readouterr().out
     rows = [line.split('|') for line in out.splitlines() if line.startswith('giza_pyramid')]
-    assert len(rows) == 2 and all(len(row) == 7 for row in rows)
-    assert all(col.split()[-1] == 'ok' for row in rows for col in row[1:6])
+    paper, dag = rows[:2], rows[2:]
+    assert len(paper) == 2 and all(len(row) == 5 for row in paper)
+    assert all(col.split()[-1] == 'ok' for row in paper for col in row[1:4])
+    assert len(dag) == 4 and all(len(row) == 4 for row in dag)
+    assert all(col.split()[-1] == 'ok' for row in dag for col in row[1:3])
     assert all(f'paper/{order}, 3 robots' in out for order in ORDERS)

@@ -305,8 +305,9 @@ def test_dag_predecessors_capture_every_conflicting_pair():
 
 @pytest.mark.parametrize('name', ['castle', 'stepped_pyramid', 'cube', 'giza_pyramid'])
 @pytest.mark.parametrize('robots', [1, 2, 3, 8])
-def test_dag_schedules_pass_the_referee(name, robots):
-    plan = make_plan(load_structure(name), tree='rbr')
+@pytest.mark.parametrize('tree', ['rbr', 'rays'])
+def test_dag_schedules_pass_the_referee(name, robots, tree):
+    plan = make_plan(load_structure(name), tree=tree)
     sched = make_schedule(plan, robots, 'dag')
     result = replay(plan, sched.timed, robots, collisions=True)
     assert result.ok, result.error
@@ -338,7 +339,7 @@ def test_a_tampered_dag_schedule_is_rejected():
 
 @settings(max_examples=15, deadline=None)
 @given(st.integers(2, 5), st.integers(2, 5), st.integers(1, 4), st.integers(0, 2**16),
-       st.sampled_from(['mst', 'rbr', 'bfs']), st.integers(2, 6))
+       st.sampled_from(['mst', 'rbr', 'bfs', 'rays']), st.integers(2, 6))
 def test_dag_schedules_of_random_structures_pass_the_referee(rows, cols, top, seed, tree,
                                                              robots):
     rng = np.random.default_rng(seed)

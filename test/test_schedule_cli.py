@@ -49,6 +49,18 @@ def test_bench_table2_on_one_small_model(capsys):
     assert main(['bench', 'table2', '--models', 'giza_pyramid', '--robots', '2', '3']) == 0
     out = capsys.readouterr().out
     rows = [line for line in out.splitlines() if line.startswith('giza_pyramid')]
-    assert [row.split()[1] for row in rows] == ['1', '2', '3']
-    assert all(row.count(' ok ') + row.rstrip().count(' ok') >= 1 for row in rows)
-    assert '5190' in rows[0] and 'published, 3 robots' in out
+    paper, dag = rows[:3], rows[3:]
+    assert [row.split()[1] for row in paper] == ['1', '2', '3']
+    assert [row.split()[1:3] for row in dag] == [[k, tree] for tree in ('rbr', 'rays')
+                                                 for k in ('1', '2', '3')]
+    assert all(' ok ' in row for row in rows)
+    assert '5190' in paper[0] and 'published, 3 robots' in out
+    assert 'dag/rays, 3 robots' in out and 'dag/rbr, 3 robots' in out
+
+
+def test_bench_table2_runs_the_dag_columns_once_when_both_trees_are_one(capsys):
+    assert main(['bench', 'table2', '--models', 'giza_pyramid', '--robots', '2',
+                 '--dag-tree', 'rbr']) == 0
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()
+            if line.startswith('giza_pyramid')]
+    assert [row[1:3] for row in rows[2:]] == [['1', 'rbr'], ['2', 'rbr']]

@@ -1,16 +1,19 @@
 """``termes bench table2``: the seed's Table 2, four building models on 1..8 robots.
 
-Plans each model (planner flags as ``termes plan``; the default tree here is ``rbr``) in both
-step orders (``level`` and ``depth``, :mod:`termes_ros.planning.expand`: the same steps, ordered
-differently within a wave), schedules it for every robot count under the paper rules on each
-order, and under the DAG rules (collision-free) and the DAG rules with ghost robots on the
-``--order`` plan; referees every schedule with the event-level simulator (collisions checked
-for the DAG column, ignored for the paper and ghost columns, as in the seed) and prints
-batches, makespan and speed-up beside the published 1/2/3-robot time steps. For the DAG column
-it also prints the lower bound of :func:`~termes_ros.planning.dag.lower_bound` (``bound``,
-strict) and ``max(critical path, work / K)`` (``cpb``, not strict: conflicting steps may overlap
-when physics allows) with how close the schedule comes to each. Exit code 1 if a DAG schedule
-fails the referee (a paper schedule that fails is reported as the finding it is).
+Two tables. Paper rules: plans each model on ``--tree`` (planner flags as ``termes plan``; the
+default tree here is ``rbr``) in every step order (:mod:`termes_ros.planning.expand`: the same
+steps, ordered differently within a wave), schedules it for every robot count under the paper
+rules on each order and prints batches, makespan and speed-up beside the published 1/2/3-robot
+time steps. DAG rules: on the ``--order`` plan of ``--tree`` and of ``--dag-tree`` (default
+``rays``, a forest entered from the whole border), the collision-free DAG schedule and the one
+with ghost robots, each tree's figures on its own rows so that neither is mistaken for the other,
+with the lower bound of :func:`~termes_ros.planning.dag.lower_bound` (``bound``, strict),
+``max(critical path, work / K)`` (``cpb``, not strict: conflicting steps may overlap when
+physics allows), how close the schedule comes to each, and the plan's ceiling (1-robot makespan
+over the critical path). Every schedule is refereed by the event-level simulator (collisions
+checked for the DAG column, ignored for the paper and ghost columns, as in the seed). Exit code
+1 if a DAG schedule fails the referee (a paper schedule that fails is reported as the finding it
+is).
 """
 
 from __future__ import annotations
@@ -24,7 +27,8 @@ from termes_ros.planning.plan import Plan
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.schedule import DAG, PAPER, Schedule, make_schedule
 from termes_ros.planning.structure import load_structure
-from termes_ros.planning.timing import replay
+from termes_ros.planning.timing import duration, replay
+from termes_ros.planning.trees import TREE_KINDS
 
 MODELS = ('eiffel_tower', 'empire_state', 'giza_pyramid', 'taj_mahal')
 # seed Table 2: parallel time steps with 1, 2 and 3 robots
@@ -34,6 +38,8 @@ PUBLISHED = {
     'giza_pyramid': (5190, 3344, 2958),
     'taj_mahal': (8064, 5448, 4756),
 }
+DAG_COLUMNS = ((DAG, True), ('ghosts', False))
+"""(label, collisions) of the DAG-rule columns."""
 
 
 def register(benches: argparse._SubParsersAction) -> None:
@@ -42,6 +48,9 @@ def register(benches: argparse._SubParsersAction) -> None:
                                 "against the seed's Table 2")
     add_planner_arguments(parser)
     parser.set_defaults(tree='rbr')
+    parser.add_argument('--dag-tree', choices=TREE_KINDS, default='rays',
+                        help='a second tree for the DAG-rule columns (default: rays; the '
+                        'paper columns stay on --tree)')
     parser.add_argument('--robots', type=bounded_int(1), nargs='+', default=[1, 2, 3, 4, 8],
                         metavar='K', help='robot counts (default: 1 2 3 4 8)')
     parser.add_argument('--models', nargs='+', default=list(MODELS), metavar='NAME',
@@ -49,63 +58,108 @@ def register(benches: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-COLUMNS = tuple((f'{PAPER}/{order}', PAPER, None, order) for order in ORDERS) + (
-    (DAG, DAG, True, None), ('ghosts', DAG, False, None))
-"""(label, rules, collisions, step order or None for the ``--order`` plan) of each column."""
-
-
 def _verdict(plan: Plan, schedule: Schedule) -> str:
     result = replay(plan, schedule.timed, schedule.robots, collisions=schedule.collisions)
     return 'ok' if result.ok else f'FAIL@{result.time}'
+
+
+def _published(name: str, k: int) -> str:
+    pub = PUBLISHED.get(name, ())
+    return f'{pub[k - 1]:>9} {pub[0] / pub[k - 1]:>5.2f}' if k <= len(pub) else f'{"":>9} {"":>5}'
+
+
+class _Gains:
+    """Speed-ups per (column label, robot count) against each column's 1-robot makespan."""
+
+    def __init__(self) -> None:
+        self.base: dict[tuple[str, str], int] = {}
+        self.gains: dict[tuple[str, int], list[float]] = {}
+
+    def add(self, label: str, model: str, k: int, makespan: int) -> float:
+        """Record one column's ``k``-robot makespan on one model (1 robot first); the speed-up."""
+        base = self.base.setdefault((label, model), makespan)
+        gain = base / makespan if makespan else 1.0
+        self.gains.setdefault((label, k), []).append(gain)
+        return gain
+
+    def summary(self, labels: list[str], robots: list[int]) -> list[str]:
+        """One line per column and robot count: the range of speed-ups over the models."""
+        lines = []
+        for label in labels:
+            for k in robots[1:]:
+                gains = self.gains[label, k]
+                lines.append(f'{label:>12}, {k} robots: speed-up {min(gains):.2f} .. '
+                             f'{max(gains):.2f}')
+        return lines
+
+
+def _paper_rows(name: str, plans: dict[str, Plan], robots: list[int], gains: _Gains) -> None:
+    """Print the paper-rule rows of one model, one per robot count."""
+    for k in robots:
+        row = [f'{name:<13} {k:>2} {len(next(iter(plans.values())).steps):>5}']
+        for order, plan in plans.items():
+            sched = make_schedule(plan, k, PAPER)
+            gain = gains.add(f'{PAPER}/{order}', name, k, sched.makespan)
+            row.append(f'{len(sched.batches):>7} {sched.makespan:>12} {gain:>5.2f} '
+                       f'{_verdict(plan, sched):>6}')
+        row.append(_published(name, k))
+        print(' | '.join(row), flush=True)
+
+
+def _dag_rows(name: str, tree: str, plan: Plan, robots: list[int], gains: _Gains) -> int:
+    """Print the DAG-rule rows of one model on one tree; the number of schedules that fail."""
+    failed = 0
+    alone = sum(duration(s) for s in plan.steps)
+    ceiling = alone / max(lower_bound(plan, 1)['critical_path'], 1)
+    for k in robots:
+        row = [f'{name:<13} {k:>2} {tree:<6} {len(plan.steps):>5}']
+        bounds = lower_bound(plan, k)
+        for label, collisions in DAG_COLUMNS:
+            sched = make_schedule(plan, k, DAG, collisions=collisions)
+            gain = gains.add(f'{label}/{tree}', name, k, sched.makespan)
+            verdict = _verdict(plan, sched)
+            cell = f'{sched.makespan:>6} {gain:>5.2f}'
+            if collisions:
+                failed += verdict != 'ok'
+                strict = bounds['bound']
+                loose = max(bounds['critical_path'], bounds['work'])
+                cell += (f' {strict:>6} {sched.makespan / strict:>5.2f}'
+                         f' {loose:>6} {sched.makespan / loose:>5.2f}')
+            row.append(f'{cell} {verdict:>6}')
+        row.append(f'{ceiling:>5.2f}')
+        print(' | '.join(row), flush=True)
+    return failed
 
 
 def run(args: argparse.Namespace) -> int:
     """Plan, schedule, referee and print; 1 if any DAG schedule fails the referee."""
     robots = sorted(set(args.robots) | {1})
     options = planner_options(args)
-    print(f'planner: {options}; time unit = one move, pickup or drop; '
-          f'paper and ghost schedules ignore collisions, dag schedules avoid them')
-    paper = ' | '.join(f'{"batches":>7} {label:>12} {"x":>5} {"valid":>6}'
-                       for label, rules, _, _ in COLUMNS if rules == PAPER)
-    print(f'{"model":<13} {"K":>2} {"steps":>5} | {paper} | {"dag":>6} {"x":>5} '
+    trees = list(dict.fromkeys([args.tree, args.dag_tree]))
+    print(f'planner: {options}; DAG columns on trees {", ".join(trees)}; time unit = one move, '
+          f'pickup or drop; paper and ghost schedules ignore collisions, dag schedules avoid them')
+    gains = _Gains()
+    heights = {name: load_structure(name) for name in args.models}
+    paper = ' | '.join(f'{"batches":>7} {PAPER + "/" + order:>12} {"x":>5} {"valid":>6}'
+                       for order in ORDERS)
+    print(f'\npaper rules, tree {args.tree}')
+    print(f'{"model":<13} {"K":>2} {"steps":>5} | {paper} | {"published":>9} {"x":>5}')
+    for name in args.models:
+        plans = {order: make_plan(heights[name], **dict(options, order=order))
+                 for order in ORDERS}
+        _paper_rows(name, plans, robots, gains)
+    print(f'\nDAG rules, {args.order} order (ceil = 1-robot makespan / critical path)')
+    print(f'{"model":<13} {"K":>2} {"tree":<6} {"steps":>5} | {"dag":>6} {"x":>5} '
           f'{"bound":>6} {"/bnd":>5} {"cpb":>6} {"/cpb":>5} {"valid":>6} | '
-          f'{"ghosts":>6} {"x":>5} {"valid":>6} | {"published":>9} {"x":>5}')
-    speedups: dict[tuple[str, int], list[float]] = {}
+          f'{"ghosts":>6} {"x":>5} {"valid":>6} | {"ceil":>5}')
     failed = 0
     for name in args.models:
-        heights = load_structure(name)
-        plans = {order: make_plan(heights, **dict(options, order=order)) for order in ORDERS}
-        base: dict[str, int] = {}
-        for k in robots:
-            row = [f'{name:<13} {k:>2} {len(plans[args.order].steps):>5}']
-            for label, rules, collisions, order in COLUMNS:
-                plan = plans[order or args.order]
-                sched = make_schedule(plan, k, rules, collisions=collisions)
-                base.setdefault(label, sched.makespan)
-                gain = base[label] / sched.makespan if sched.makespan else 1.0
-                speedups.setdefault((label, k), []).append(gain)
-                verdict = _verdict(plan, sched)
-                width = 12 if rules == PAPER else 6
-                cell = f'{sched.makespan:>{width}} {gain:>5.2f}'
-                if rules == PAPER:
-                    cell = f'{len(sched.batches):>7} {cell}'
-                else:
-                    failed += verdict != 'ok'
-                if collisions:
-                    bounds = lower_bound(plan, k)
-                    strict = bounds['bound']
-                    loose = max(bounds['critical_path'], bounds['work'])
-                    cell += (f' {strict:>6} {sched.makespan / strict:>5.2f}'
-                             f' {loose:>6} {sched.makespan / loose:>5.2f}')
-                row.append(f'{cell} {verdict:>6}')
-            pub = PUBLISHED.get(name, ())
-            row.append(f'{pub[k - 1]:>9} {pub[0] / pub[k - 1]:>5.2f}' if k <= len(pub)
-                       else f'{"":>9} {"":>5}')
-            print(' | '.join(row), flush=True)
-    for label, _, _, _ in COLUMNS:
-        for k in robots[1:]:
-            gains = speedups[label, k]
-            print(f'{label:>12}, {k} robots: speed-up {min(gains):.2f} .. {max(gains):.2f}')
+        for tree in trees:
+            plan = make_plan(heights[name], **dict(options, tree=tree))
+            failed += _dag_rows(name, tree, plan, robots, gains)
+    labels = [f'{PAPER}/{order}' for order in ORDERS]
+    labels += [f'{label}/{tree}' for tree in trees for label, _ in DAG_COLUMNS]
+    print('\n'.join(gains.summary(labels, robots)))
     for k in (2, 3):
         published = [p[0] / p[k - 1] for p in PUBLISHED.values()]
         print(f'{"published":>12}, {k} robots: speed-up {min(published):.2f} .. '
