@@ -41,10 +41,12 @@ class NodePlan:
 
     ``m``: markers ``m[0..K]`` (``m[0] == 0``, ``m[K]`` the target); ``req[j]`` for ``j = 1..K``:
     ``None`` when the subtree is idle in wave j, else ``(L, A, B, top)`` (see module doc);
-    ``cost``: the node's own ``sum |m[j] - m[j-1]|``; ``delays``: ``(child, delay)`` pairs.
+    ``cost``: the node's own ``sum |m[j] - m[j-1]|``; ``delays``: ``(child, delay)`` pairs;
+    ``relay``: a pass-through plan (:func:`relay_plan`), whose children are all at delay 0;
+    ``waves``: the plan length K.
     """
 
-    __slots__ = ('m', 'req', 'cost', 'delays', 'relay')
+    __slots__ = ('m', 'req', 'cost', 'delays', 'relay', 'waves')
 
     def __init__(self, m: list[int], req: list, cost: int,
                  delays: list[tuple[int, int]], relay: bool = False) -> None:
@@ -53,27 +55,24 @@ class NodePlan:
         self.cost = cost
         self.delays = delays
         self.relay = relay
-
-    @property
-    def waves(self) -> int:
-        """Length K of the local plan."""
-        return len(self.m) - 1
+        self.waves = len(m) - 1
 
 
-def relay_plan(child: int, kid: NodePlan) -> NodePlan | None:
+def relay_plan(kid: NodePlan) -> NodePlan | None:
     """The plan of an empty cell whose only busy child never rises above 1, or None.
 
-    Such a node stays at 0 (cost 0) and passes its child's activity through; the result is
-    what :func:`solve_node` computes, in O(K), and O(1) along a chain of such nodes (the
-    markers and demands lists are shared). Long chains of empty cells are common (padding,
-    depth-first trees), so this is the local search's most frequent solve.
+    Such a node stays at 0 (cost 0) and passes its child's activity through, its child at
+    delay 0; the result is what :func:`solve_node` computes, in O(K). A relay's own relay is
+    the same plan: a chain of such nodes shares one plan object, O(1) per node. Long chains
+    of empty cells are common (padding, depth-first trees), so this is the local search's
+    most frequent solve.
     """
     if kid.relay:
-        return NodePlan(kid.m, kid.req, 0, [(child, 0)], relay=True)
+        return kid
     if any(r is not None and r[1] > 0 for r in kid.req):
         return None
     req = [None if r is None else (0, -1, 1 if r[3] >= 2 else INF, r[3]) for r in kid.req]
-    return NodePlan(_zeros(len(req)), req, 0, [(child, 0)], relay=True)
+    return NodePlan(_zeros(len(req)), req, 0, [], relay=True)
 
 
 _ZEROS: dict[int, list[int]] = {}
@@ -116,8 +115,8 @@ def _merge(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int) -
 
 
 def _markers_dp(bounds: tuple[list, list, list, list, list], target: int, cap: int,
-                kid: NodePlan | None = None, d: int = 0,
-                picks: list[int] | None = None) -> tuple[float, int] | None:
+                kid: NodePlan | None = None, d: int = 0, picks: list[int] | None = None,
+                prefix: tuple[list, list] | None = None) -> tuple[float, int] | None:
     """Cheapest markers ``m[0..K']`` under ``bounds`` (with ``kid`` merged at delay ``d``).
 
     ``K' in {K, K+1, K+2}`` for the ``K`` waves of the merged bounds. The markers rise in odd
@@ -132,6 +131,10 @@ def _markers_dp(bounds: tuple[list, list, list, list, list], target: int, cap: i
     ``(2 * ascent - target + K' / (K + 3), K')``: the fraction ranks equal costs by plan length;
     ``(INF, -1)`` when the target is out of reach after ``K + 2`` waves. ``picks`` (if given)
     receives, per wave, what :func:`_backtrack` needs to read the markers.
+
+    ``prefix``: ``(states, picks)`` of the bounds alone (``kid`` None, empty lists given),
+    filled with the state ``(c, x, s1, s2)`` after every wave. Given with a ``kid``, the waves
+    up to ``d`` (which the delayed kid does not touch) are read from it: O(K - d).
     """
     lo_b, a_b, b_b = bounds[0], bounds[1], bounds[2]
     nb = len(lo_b)
@@ -144,8 +147,20 @@ def _markers_dp(bounds: tuple[list, list, list, list, list], target: int, cap: i
         if kd > k:
             k = kd
     c = x = s1 = s2 = 0
+    states = None
+    first = 1
+    if kid is None:
+        if prefix is not None:
+            states = prefix[0]
+            states.append((0, 0, 0, 0))
+    elif prefix is not None and d:
+        first = min(d, len(prefix[0]) - 1)
+        c, x, s1, s2 = prefix[0][first]
+        if picks is not None:
+            picks.extend(prefix[1][:first])
+        first += 1
     best_k, best = -1, INF
-    for j in range(1, k + 3):
+    for j in range(first, k + 3):
         if j < nb:
             lo, a, b = lo_b[j], a_b[j], b_b[j]
         else:
@@ -189,6 +204,8 @@ def _markers_dp(bounds: tuple[list, list, list, list, list], target: int, cap: i
             s1 = 0
         if picks is not None:
             picks.append(pick)
+        if states is not None:
+            states.append((c, x, s1, s2))
         if j >= k and s1 <= target <= s2:
             f = c + target - x if target > x else c
             if f < best:
@@ -233,16 +250,23 @@ def _place(bounds: tuple[list, list, list, list, list], kid: NodePlan, first: bo
     """
     d = 0
     trial: list[int] = []
-    while (solved := _markers_dp(bounds, target, cap, kid, d, trial)) is None:
+    prefix = None
+    while (solved := _markers_dp(bounds, target, cap, kid, d, trial, prefix)) is None:
         d += 2
         trial = []
         if d > len(bounds[0]) + 1:
             raise TermesInputError('padding too small: no ramp reaches the entry cell')
+        if prefix is None:
+            prefix = ([], [])
+            _markers_dp(bounds, target, cap, picks=prefix[1], prefix=prefix)
     best_picks = trial
     if not first:
+        if prefix is None:
+            prefix = ([], [])
+            _markers_dp(bounds, target, cap, picks=prefix[1], prefix=prefix)
         for extra in range(d + 2, d + 2 * EXTRA_DELAYS + 1, 2):
             trial = []
-            tried = _markers_dp(bounds, target, cap, kid, extra, trial)
+            tried = _markers_dp(bounds, target, cap, kid, extra, trial, prefix)
             if tried is not None and tried[0] < solved[0]:
                 d, solved, best_picks = extra, tried, trial
     _merge(bounds, kid, d)
@@ -347,7 +371,7 @@ class TreeDP:
             if kid is None:
                 return None
             if kid.relay:
-                return NodePlan(kid.m, kid.req, 0, [(children[0], 0)], relay=True)
+                return kid
         kids = [(c, plans[c]) for c in children if plans[c] is not None]
         if v == self.ground:
             return ground_plan(kids)
@@ -355,7 +379,7 @@ class TreeDP:
             if not kids:
                 return None
             if kids[0][1].relay:
-                return relay_plan(*kids[0])
+                return kids[0][1]
         p = self.parent[v]
         cap = 1 if p < 0 or p == self.ground else self.cap
         kids.sort()
@@ -365,7 +389,7 @@ class TreeDP:
             return hit[0]
         plan = None
         if len(kids) == 1 and self.target[v] == 0:
-            plan = relay_plan(*kids[0])
+            plan = relay_plan(kids[0][1])
         if plan is None:
             plan = solve_node(self.target[v], kids, cap)
         if plan is not None and (not kids or plan.req is not kids[0][1].req):
@@ -400,7 +424,7 @@ class TreeDP:
             off = offset[v]
             t = self.target[v]
             out[v] = [0] * off + plan.m + [t] * (waves - off - plan.waves)
-            for c, d in plan.delays:
+            for c, d in [(c, 0) for c in self.children[v]] if plan.relay else plan.delays:
                 offset[c] = off + d
                 stack.append(c)
         return out
