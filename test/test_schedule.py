@@ -8,7 +8,8 @@ from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 
-from termes_ros.planning.dag import _free_robot, dag_predecessors, lower_bound
+from termes_ros.planning.dag import (
+    _first_clear, _free_robot, _on_grid, _Timeline, dag_predecessors, lower_bound)
 from termes_ros.cli.main import main
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan, Step, plan_from_dict, plan_to_dict, write_plan
@@ -279,6 +280,59 @@ def test_free_robot_or_the_soonest_start_at_which_one_may_be():
     assert _free_robot(busy, 10, 14) == (None, 20)
     # a robot whose next span starts right at the window's end is free
     assert _free_robot([[(14, 20)]], 10, 14) == (0, 10)
+
+
+def test_first_clear_bit():
+    assert _first_clear(0, 0) == 0 and _first_clear(0, 7) == 7
+    assert _first_clear(0b1011, 0) == 2 and _first_clear(0b1011, 3) == 4
+    assert _first_clear(0b111, 1) == 3
+
+
+def brute_conflicts(plan: Plan, booked: list[tuple[int, int]], collisions: bool):
+    """The collision rules and the one-operation-per-unit rule, by definition: a function of
+    (step, start) that says whether the step collides with the booked ones."""
+    cells, writes, moves = set(), set(), set()
+    for j, t in booked:
+        cells.update((c, t + k) for k, c in _on_grid(plan.steps[j]))
+        for a in actions(plan.steps[j]):
+            if a.kind == BLOCK:
+                writes.add((a.dst, t + a.offset))
+            elif a.kind == MOVE:
+                moves.add((a.src, a.dst, t + a.offset))
+
+    def conflict(i: int, start: int) -> bool:
+        acts = actions(plan.steps[i])
+        block = next(a for a in acts if a.kind == BLOCK)
+        slot = start + block.offset
+        if (block.dst, slot) in writes:
+            return True
+        return collisions and (
+            any((c, start + k) in cells or (c, start + k) in writes
+                or (c, start + k - 1) in writes for k, c in _on_grid(plan.steps[i]))
+            or any((a.dst, a.src, start + a.offset) in moves for a in acts if a.kind == MOVE)
+            or (block.dst, slot) in cells or (block.dst, slot + 1) in cells)
+    return conflict
+
+
+@pytest.mark.parametrize('collisions', [True, False])
+def test_conflict_masks_match_the_rules_pair_by_pair(collisions):
+    plan = make_plan(load_structure('castle'), tree='rbr')
+    timed = make_schedule(plan, 3, 'dag').timed
+    half = len(timed) // 2
+    booked = [(t.step, t.start) for t in timed[:half]]
+    timeline = _Timeline(plan, collisions)
+    for j, t in booked:
+        timeline.book(j, t, _on_grid(plan.steps[j]), actions(plan.steps[j]))
+    conflict = brute_conflicts(plan, booked, collisions)
+    seen = 0
+    for i in range(half, len(timed), 3):
+        for t0 in (0, 37):
+            mask = timeline.conflicts(_on_grid(plan.steps[i]), actions(plan.steps[i]), t0)
+            for start in range(t0, t0 + 300):
+                expect = conflict(i, start)
+                assert bool(mask >> (start - t0) & 1) == expect, (i, start)
+                seen += expect
+    assert seen
 
 
 def test_dag_predecessors_of_the_ramp_plan():

@@ -111,7 +111,12 @@ class _HeightsAt:
 
 
 class _Timeline:
-    """Everything scheduled so far: block operations per cell, robot positions, edge crossings."""
+    """Everything scheduled so far: block operations per cell, robot positions, edge crossings.
+
+    Positions, block operations and crossings are bit masks over time (bit ``t`` of an int per
+    cell or directed edge), so :meth:`conflicts` finds every start time at which a step would
+    collide in one pass over its trajectory, O(L) big-int shifts, instead of one try per start.
+    """
 
     def __init__(self, plan: Plan, collisions: bool) -> None:
         self.plan = plan
@@ -119,9 +124,10 @@ class _Timeline:
         self.shape = plan.shape
         self.entries = set(plan.entries)
         self.writes: dict[Cell, list[tuple[int, int]]] = {}
-        self.write_slots: set[tuple[Cell, int]] = set()
-        self.cells: set[tuple[Cell, int]] = set()
-        self.moves: set = set()
+        self.written: dict[Cell, int] = {}  # bit t: a block operation on the cell during t
+        self.occupied: dict[Cell, int] = {}  # bit t: a robot on the cell at time t
+        self.blocked: dict[Cell, int] = {}  # bit t: nobody else may stand on the cell at t
+        self.crossings: dict[tuple, int] = {}  # bit t: a robot moves src -> dst during t
         self.touches: dict[Cell, list[tuple[int, int, Action]]] = {}  # sorted per cell
 
     def height(self, cell: Cell, slot: int) -> int:
@@ -138,36 +144,39 @@ class _Timeline:
             return action_error(view, op, act.src, act.dst, self.entries) is None
         return True
 
-    def fits(self, i: int, start: int, where: list, acts: list[Action]) -> bool:
-        """Whether step ``i`` can start at ``start``: collisions, its own physics, and no
-        already scheduled action broken by its block operation."""
+    def conflicts(self, where: list[tuple[int, Cell]], acts: list[Action], t0: int) -> int:
+        """The start times from ``t0`` on at which a step cannot go whatever the heights, as a
+        bit mask (bit ``j``: start ``t0 + j``): a second block operation on its target in one
+        unit and, with collisions, a vertex or swap conflict, a robot on a cell while it
+        changes, or anybody on the target while its block operation changes it. O(L) shifts.
+        """
+        block = next(a for a in acts if a.kind == BLOCK)
+        target, slot = block.dst, t0 + block.offset
+        bad = self.written.get(target, 0) >> slot
+        if self.collisions:
+            blocked, crossings = self.blocked, self.crossings
+            for k, cell in where:
+                bad |= blocked.get(cell, 0) >> (t0 + k)
+            for act in acts:
+                if act.kind == MOVE:
+                    bad |= crossings.get((act.dst, act.src), 0) >> (t0 + act.offset)
+            occupied = self.occupied.get(target, 0)
+            bad |= (occupied >> slot) | (occupied >> (slot + 1))
+        return bad
+
+    def fits(self, i: int, start: int, acts: list[Action]) -> bool:
+        """Whether step ``i``'s actions are legal by the heights if it starts at ``start``, and
+        its block operation breaks no already scheduled action (:meth:`conflicts` did the rest).
+        """
         block = next(a for a in acts if a.kind == BLOCK)
         step = self.plan.steps[i]
         slot = start + block.offset
         target = block.dst
-        if (target, slot) in self.write_slots:
-            return False
-        if self.collisions and not self._collision_free(start, where, acts, target, slot):
-            return False
         self._write(target, slot, step.delta)
         ok = (all(self.legal(i, a, start + a.offset) for a in acts)
               and all(self.legal(j, a, s) for s, j, a in self._touches_after(target, slot)))
         self.writes[target].remove((slot, step.delta))
         return ok
-
-    def _collision_free(self, start: int, where: list, acts: list[Action], target: Cell,
-                        slot: int) -> bool:
-        """No vertex or swap conflict, no robot on a cell while it changes, nobody on the
-        target while the block operation at ``slot`` changes it."""
-        cells, moves, written = self.cells, self.moves, self.write_slots
-        for k, cell in where:
-            t = start + k
-            if (cell, t) in cells or (cell, t) in written or (cell, t - 1) in written:
-                return False
-        for act in acts:
-            if act.kind == MOVE and (act.dst, act.src, start + act.offset) in moves:
-                return False
-        return (target, slot) not in cells and (target, slot + 1) not in cells
 
     def _touches_after(self, cell: Cell, slot: int) -> list[tuple[int, int, Action]]:
         """The placed actions on or from ``cell`` after ``slot`` (kept sorted by slot)."""
@@ -179,30 +188,36 @@ class _Timeline:
 
     def book(self, i: int, start: int, where: list, acts: list[Action]) -> None:
         """Record step ``i`` started at ``start`` (after :meth:`fits` said yes)."""
-        self.cells.update((cell, start + k) for k, cell in where)
+        occupied, blocked = self.occupied, self.blocked
+        for k, cell in where:
+            bit = 1 << (start + k)
+            occupied[cell] = occupied.get(cell, 0) | bit
+            blocked[cell] = blocked.get(cell, 0) | bit
         for act in acts:
             slot = start + act.offset
             if act.kind == RESERVOIR:
                 continue
             if act.kind == MOVE:
-                self.moves.add((act.src, act.dst, slot))
+                edge = (act.src, act.dst)
+                self.crossings[edge] = self.crossings.get(edge, 0) | 1 << slot
             else:
                 self._write(act.dst, slot, self.plan.steps[i].delta)
-                self.write_slots.add((act.dst, slot))
+                self.written[act.dst] = self.written.get(act.dst, 0) | 1 << slot
+                blocked[act.dst] = blocked.get(act.dst, 0) | 3 << slot
             for cell in (act.src, act.dst):
                 if cell is not GROUND:
                     bisect.insort(self.touches.setdefault(cell, []), (slot, i, act))
 
 
-def _near_entry_first(step: Step) -> list[tuple[int, Cell]]:
-    """The step's ``(offset, cell)`` positions on the grid, cells near the entry first.
+def _on_grid(step: Step) -> list[tuple[int, Cell]]:
+    """The step's ``(offset, cell)`` positions on the grid."""
+    return [(k, c) for k, c in enumerate(positions(step)) if c is not GROUND]
 
-    Robots meet most often on the shared trunk near the entry, so a collision check in this
-    order usually stops at its first few lookups.
-    """
-    depth = {cell: k for k, cell in enumerate(step.path)}
-    on_grid = [(k, c) for k, c in enumerate(positions(step)) if c is not GROUND]
-    return sorted(on_grid, key=lambda kc: (depth[kc[1]], kc[0]))
+
+def _first_clear(mask: int, j: int) -> int:
+    """The lowest clear bit of ``mask`` at ``j`` or above."""
+    free = ~(mask >> j)
+    return j + (free & -free).bit_length() - 1
 
 
 def _free_robot(busy: list[list[tuple[int, int]]], start: int,
@@ -235,7 +250,9 @@ def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
     list order (the ready step of highest ``priority`` first, default its bottom level; ties in
     plan order), each at the earliest time from
     its predecessors' latest start on at which a robot is free and the timeline accepts it.
-    Each try costs O(L W) for a path of L cells and W block operations per cell. With
+    Per step, one pass of O(L) big-int shifts over a path of L cells rules out every start
+    that collides (:meth:`_Timeline.conflicts`); each remaining try costs O(L W) physics
+    checks for W block operations per cell. With
     ``collisions=False`` robots are ghosts to each other (the seed's model): only the heights
     are checked.
     """
@@ -258,12 +275,15 @@ def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
     while ready:
         i = heapq.heappop(ready)[1]
         acts = actions(steps[i])
-        where = _near_entry_first(steps[i])
+        where = _on_grid(steps[i])
         length = duration(steps[i])
-        t = max((out[p].start for p in preds[i]), default=0)
+        t0 = max((out[p].start for p in preds[i]), default=0)
+        bad = timeline.conflicts(where, acts, t0)
+        t = t0
         while True:
+            t = t0 + _first_clear(bad, t - t0)
             robot, free_at = _free_robot(busy, t, t + length)
-            if robot is not None and timeline.fits(i, t, where, acts):
+            if robot is not None and timeline.fits(i, t, acts):
                 break
             if t > horizon:
                 raise RuntimeError(f'step {i} fits nowhere up to time {t}')
