@@ -18,6 +18,7 @@ from pathlib import Path
 
 from termes_ros.cli.bench_trees import (add_instance_arguments, check_plan, EMPTY, instances,
                                         mean_std, positive_int, PUBLISHED, SEED_TREES)
+from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.planner import plan_on_tree
 from termes_ros.planning.search import ENTRIES, local_search
 from termes_ros.planning.trees import build_tree
@@ -77,17 +78,62 @@ def plot(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+SETTINGS = ('flips', 'seed', 'cycle_filter', 'entries')
+"""The options a run's rows depend on. Not ``--workers`` (only the speed), nor
+``--instances``: instance ``i`` is the same draw for any count above ``i``."""
+
+
+def _settings(args: argparse.Namespace) -> dict:
+    return {k: getattr(args, k) for k in SETTINGS}
+
+
+def _load_rows(path: Path, settings: dict) -> list[dict]:
+    """The rows a previous run with the same settings streamed to ``path`` (none if absent).
+
+    TermesInputError when the file was written with other settings or is not such a stream.
+    """
+    if not path.exists():
+        return []
+    try:
+        lines = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    except ValueError as exc:
+        raise TermesInputError(f'{path}: not a table1 row stream ({exc})') from None
+    if not lines or lines[0].get('settings') != settings:
+        raise TermesInputError(f'{path} was written with other settings '
+                               f'({lines[0].get("settings") if lines else "none"}); '
+                               f'use another --out or delete it')
+    return lines[1:]
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run every configuration, print the table, write CSV, JSON and the plot."""
-    tasks = [(p_empty, kind, i, structure, args.flips, args.seed, args.cycle_filter,
-              args.entries)
-             for p_empty in EMPTY
-             for i, structure in enumerate(instances(args.instances, p_empty, args.seed))
-             for kind in SEED_TREES]
-    with Pool(args.workers) as pool:
-        rows = pool.map(run_one, tasks, chunksize=1)
+    """Run every configuration, print the table, write CSV, JSON and the plot.
+
+    Tasks run instance by instance (both emptiness levels, every seed tree), and each finished
+    one is appended to ``table1.rows.jsonl`` at once; ``--resume`` skips the tasks already
+    there, so a long run that is stopped loses only the searches under way, and
+    ``--resume --instances N`` with a smaller N reports on the first N instances alone.
+    """
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    stream = out / 'table1.rows.jsonl'
+    settings = _settings(args)
+    rows = _load_rows(stream, settings) if args.resume else []
+    header = bool(rows) or (args.resume and stream.exists())
+    rows = [r for r in rows if r['instance'] < args.instances]
+    done = {(r['p_empty'], r['tree'], r['instance']) for r in rows}
+    structures = {p_empty: instances(args.instances, p_empty, args.seed) for p_empty in EMPTY}
+    tasks = [(p_empty, kind, i, structures[p_empty][i], args.flips, args.seed,
+              args.cycle_filter, args.entries)
+             for i in range(args.instances) for p_empty in EMPTY for kind in SEED_TREES
+             if (p_empty, kind, i) not in done]
+    with open(stream, 'a' if header else 'w') as f:
+        if not header:
+            f.write(json.dumps({'settings': settings}) + '\n')
+        with Pool(args.workers) as pool:
+            for row in pool.imap_unordered(run_one, tasks, chunksize=1):
+                rows.append(row)
+                f.write(json.dumps(row) + '\n')
+                f.flush()
     print(f'{args.instances} instances, {args.flips} flips, cycle filter {args.cycle_filter}, '
           f'entries {args.entries}, seed {args.seed}')
     print(f'{"%empty":>6} {"tree":>5} {"0 flips":>18} {"published":>18} '
@@ -113,12 +159,12 @@ def run(args: argparse.Namespace) -> int:
                             'mean_entries': mean_std([r['entries'] for r in runs])[0]})
     fields = ['p_empty', 'tree', 'instance', 'blocks', 'seed_steps', 'search_steps',
               'final_steps', 'flips', 'seconds', 'entries']
+    rows.sort(key=lambda r: (r['p_empty'], r['instance'], SEED_TREES.index(r['tree'])))
     with open(out / 'table1.csv', 'w', newline='') as f:
         writer = csv.DictWriter(f, fieldnames=fields, extrasaction='ignore')
         writer.writeheader()
         writer.writerows(rows)
-    keys = ('instances', 'flips', 'seed', 'cycle_filter', 'entries', 'workers')
-    settings = {k: getattr(args, k) for k in keys}
+    settings.update(instances=args.instances, workers=args.workers)
     (out / 'table1.json').write_text(json.dumps({'settings': settings, 'summary': summary},
                                                 indent=1) + '\n')
     plot(rows, out / 'table1.png')
@@ -138,5 +184,8 @@ def register(benches: argparse._SubParsersAction) -> None:
                         help='cycle length filter of the search (default: none)')
     parser.add_argument('--entries', choices=ENTRIES, default='corner',
                         help='corner (the seed) or border entries (default: corner)')
+    parser.add_argument('--resume', action='store_true',
+                        help='keep the rows a stopped run with the same settings left in '
+                             '--out/table1.rows.jsonl and run only the rest')
     parser.add_argument('--out', default='out', help='output directory (default out/)')
     parser.set_defaults(func=run)

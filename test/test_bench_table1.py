@@ -1,0 +1,41 @@
+"""``termes bench table1`` streams its rows and resumes a stopped run (tiny searches)."""
+
+import json
+
+from termes_ros.cli.main import main
+
+
+def _rows(path):
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    return lines[0], lines[1:]
+
+
+def test_rows_are_streamed_and_a_resumed_run_adds_only_the_missing_instances(tmp_path, capsys):
+    args = ['bench', 'table1', '--flips', '5', '--workers', '1', '--out', str(tmp_path)]
+    assert main(args + ['--instances', '1']) == 0
+    header, first = _rows(tmp_path / 'table1.rows.jsonl')
+    assert header == {'settings': {'flips': 5, 'seed': 0, 'cycle_filter': None,
+                                   'entries': 'corner'}}
+    assert sorted((r['p_empty'], r['tree']) for r in first) == sorted(
+        (p, t) for p in (0.3, 0.7) for t in ('rbr', 'mst', 'rmst'))
+    assert main(args + ['--instances', '2', '--resume']) == 0
+    _, both = _rows(tmp_path / 'table1.rows.jsonl')
+    assert both[:6] == first
+    assert sorted(r['instance'] for r in both) == [0] * 6 + [1] * 6
+    summary = json.loads((tmp_path / 'table1.json').read_text())
+    assert summary['settings']['instances'] == 2
+    # a report on the first instance alone reuses its rows and runs nothing
+    assert main(args + ['--instances', '1', '--resume']) == 0
+    _, again = _rows(tmp_path / 'table1.rows.jsonl')
+    assert again == both
+    out = capsys.readouterr().out
+    assert 'all 12 plans passed the simulator' in out
+
+
+def test_resume_refuses_rows_of_other_settings(tmp_path, capsys):
+    args = ['bench', 'table1', '--instances', '1', '--workers', '1', '--out', str(tmp_path)]
+    assert main(args + ['--flips', '3']) == 0
+    capsys.readouterr()
+    assert main(args + ['--flips', '4', '--resume']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'other settings' in err[0]
