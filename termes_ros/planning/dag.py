@@ -128,7 +128,9 @@ class _Timeline:
         self.occupied: dict[Cell, int] = {}  # bit t: a robot on the cell at time t
         self.blocked: dict[Cell, int] = {}  # bit t: nobody else may stand on the cell at t
         self.crossings: dict[tuple, int] = {}  # bit t: a robot moves src -> dst during t
-        self.touches: dict[Cell, list[tuple[int, int, Action]]] = {}  # sorted per cell
+        self.targets = {step.cell for step in plan.steps}
+        # per target cell, the placed actions on or from it, sorted: what its changes may break
+        self.touches: dict[Cell, list[tuple[int, int, Action]]] = {}
 
     def height(self, cell: Cell, slot: int) -> int:
         """Height of ``cell`` at the start of ``slot``. O(block operations on the cell)."""
@@ -189,10 +191,13 @@ class _Timeline:
     def book(self, i: int, start: int, where: list, acts: list[Action]) -> None:
         """Record step ``i`` started at ``start`` (after :meth:`fits` said yes)."""
         occupied, blocked = self.occupied, self.blocked
+        visits: dict[Cell, int] = {}
         for k, cell in where:
-            bit = 1 << (start + k)
-            occupied[cell] = occupied.get(cell, 0) | bit
-            blocked[cell] = blocked.get(cell, 0) | bit
+            visits[cell] = visits.get(cell, 0) | 1 << k
+        for cell, bits in visits.items():
+            bits <<= start
+            occupied[cell] = occupied.get(cell, 0) | bits
+            blocked[cell] = blocked.get(cell, 0) | bits
         for act in acts:
             slot = start + act.offset
             if act.kind == RESERVOIR:
@@ -205,7 +210,7 @@ class _Timeline:
                 self.written[act.dst] = self.written.get(act.dst, 0) | 1 << slot
                 blocked[act.dst] = blocked.get(act.dst, 0) | 3 << slot
             for cell in (act.src, act.dst):
-                if cell is not GROUND:
+                if cell in self.targets:
                     bisect.insort(self.touches.setdefault(cell, []), (slot, i, act))
 
 
