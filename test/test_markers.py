@@ -137,3 +137,82 @@ def test_too_little_padding_raises_input_error(height, pad):
     ws = Workspace([[height]], pad=pad)
     with pytest.raises(TermesInputError, match='padding|entry'):
         tree_score(build_tree(ws, 'mst'), ws.target_flat)
+
+
+def _brute_markers(lo_b, a_b, b_b, target, cap):
+    """Every legal marker list under the bounds, by enumeration (the DP's reference)."""
+    k = len(lo_b) - 1
+
+    def bound(j):
+        return (lo_b[j], a_b[j], b_b[j]) if j <= k else (INF, -1, INF)
+
+    def extend(m):
+        j = len(m)
+        lo, a, b = bound(j)
+        for h in range(cap + 1):
+            hp = m[-1]
+            if j & 1:
+                ok = hp <= h and hp <= lo and a <= h <= min(b, cap)
+            else:
+                ok = h <= hp and a <= hp <= b and h <= lo
+            if ok:
+                yield m + [h]
+
+    level = [[0]]
+    feasible = True
+    found = []
+    for j in range(1, k + 3):
+        level = [n for m in level for n in extend(m)]
+        if j == k and not level:
+            feasible = False
+        if j >= k:
+            found += [m for m in level if m[-1] == target]
+    return feasible, found
+
+
+def test_closed_form_dp_matches_enumeration_on_random_bounds():
+    """The O(K) DP finds the cheapest, then shortest, legal markers; None exactly when the
+    bounds conflict; a delayed child read in place (with or without the bounds' prefix
+    states) gives what merging it first gives."""
+    from termes_ros.planning.markers import _backtrack, _markers_dp, _merge
+
+    rng = np.random.default_rng(5)
+    checked = {'none': 0, 'unreachable': 0, 'solved': 0}
+    for _ in range(600):
+        k, cap = int(rng.integers(1, 6)), int(rng.integers(1, 5))
+        target = int(rng.integers(0, cap + 2))  # above cap: out of reach
+        lo = [INF] + [int(x) if x <= cap else INF for x in rng.integers(0, cap + 3, k)]
+        a = [-1] + [int(x) for x in rng.integers(-1, cap, k)]
+        b = [INF] + [int(x) if x <= cap + 1 else INF for x in rng.integers(0, cap + 3, k)]
+        bounds = (lo, a, b, [-1] * (k + 1), [False] * (k + 1))
+        picks = []
+        got = _markers_dp(bounds, target, cap, picks=picks)
+        feasible, found = _brute_markers(lo, a, b, target, cap)
+        if not feasible:
+            assert got is None
+            checked['none'] += 1
+            continue
+        if not found:
+            assert got == (INF, -1)
+            checked['unreachable'] += 1
+            continue
+        best = min(sum(abs(x - y) for x, y in zip(m, m[1:])) for m in found)
+        shortest = min(len(m) - 1 for m in found
+                       if sum(abs(x - y) for x, y in zip(m, m[1:])) == best)
+        assert got[1] == shortest
+        m = _backtrack(picks, got[1], target)
+        assert m in found and sum(abs(x - y) for x, y in zip(m, m[1:])) == best
+        checked['solved'] += 1
+        # the same bounds as a delayed child of other bounds: in place == merged
+        d = 2 * int(rng.integers(0, 3))
+        kid = NodePlan([0] * (k + 1), [None] + list(zip(lo[1:], a[1:], b[1:], [0] * k)), 0, [])
+        base = ([INF, int(rng.integers(0, cap + 1))], [-1, -1], [INF, INF], [-1, -1],
+                [False, True])
+        merged = tuple(list(x) for x in base)
+        _merge(merged, kid, d)
+        prefix = ([], [])
+        _markers_dp(base, target, cap, picks=prefix[1], prefix=prefix)
+        expect = _markers_dp(merged, target, cap)
+        assert _markers_dp(base, target, cap, kid, d) == expect
+        assert _markers_dp(base, target, cap, kid, d, prefix=prefix) == expect
+    assert min(checked.values()) > 20, checked
