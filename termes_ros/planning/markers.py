@@ -14,13 +14,15 @@ section 4) are, for an active node N with parent P in wave i:
 So a child summarises each wave as ``(L, A, B, top)``: the parent's low end must be at most L,
 its high end in ``[A, B]``, and ``top`` is the highest level at which anything in the child's
 subtree changes (for the parent's own S2'). The parent merges its placed children (min, max,
-min, max) and solves a 1-D DP over waves and heights for its own markers.
+min, max) and solves a 1-D DP over waves and heights for its own markers; the DP's cost
+function keeps a closed form, so it runs in O(K) for K waves, not O(K * Hmax)
+(:func:`_markers_dp`).
 
 Per node: child placement is greedy (longest child plan first; the first at delay 0, each next
 one at the cheapest for the parent of the first ``EXTRA_DELAYS + 1`` even delays that keep the
-parent feasible, feasibility checked by interval propagation in O(K)); then the exact DP costs
-O(K * Hmax) for K waves. Trying more delays, or every combination of delays jointly, did not
-lower the scores on the Table 1 instances. A node's plan depends only on its target and its
+parent feasible); every trial is one O(K) DP pass that reads the child in place. Trying more
+delays, or every combination of delays jointly, did not lower the scores on the Table 1
+instances. A node's plan depends only on its target and its
 children's plans, so the local search re-solves one changed subtree and its ancestors
 (:class:`TreeDP` memoises solves, :func:`relay_plan` short-cuts chains of empty cells,
 :mod:`termes_ros.planning.search` does the flips).
