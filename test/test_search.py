@@ -14,7 +14,7 @@ from termes_ros.planning.planner import make_plan, plan_on_tree
 from termes_ros.planning.search import ProgressBar, TreeSearchState, local_search
 from termes_ros.planning.simulate import simulate
 from termes_ros.planning.structure import random_structure
-from termes_ros.planning.trees import build_tree
+from termes_ros.planning.trees import build_tree, RootedTree
 from termes_ros.planning.workspace import Workspace
 
 
@@ -149,3 +149,21 @@ def test_progress_bar_draws_only_on_a_terminal():
     assert pipe.getvalue() == ''
     last = tty.getvalue().rsplit('\r', 1)[1]
     assert last.startswith('[####] 4/4 flips, score 96, best 90, ') and last.endswith('flips/s\n')
+
+
+def test_a_forest_seed_tree_is_searched_with_every_border_link_to_the_ground():
+    # a forest given as the seed (root = the ground) may gain entries, not only lose them
+    ws = small_ws(4, p_empty=0.5)
+    tree = build_tree(ws, 'mst', seed=1)
+    parent = list(tree.parent) + [-1]
+    parent[tree.root] = ws.n
+    forest = RootedTree(parent, ws.n)
+    state = TreeSearchState(ws, forest)
+    assert {(b, ws.n) for b in ws.border_ids()} <= set(state.edges)
+    result = local_search(ws, forest, 120, seed=4)
+    plan = plan_on_tree(ws, result.tree)
+    assert simulate(plan).ok and len(plan.steps) == result.score <= result.initial_score
+    assert len(plan.entries) > 1
+    rays = build_tree(ws, 'rays')
+    searched = local_search(ws, rays, 60, seed=4)
+    assert simulate(plan_on_tree(ws, searched.tree)).ok

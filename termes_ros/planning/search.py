@@ -23,7 +23,8 @@ both edges used at iteration ``flips``. ``return_best`` (default) returns the be
 
 Beyond the seed, ``entries='border'`` roots the tree at a virtual ground node joined to every
 border cell: a flip through the ground moves, adds or drops entries, so the search finds a
-spanning forest hanging off the border (every step walks from its own entry).
+spanning forest hanging off the border (every step walks from its own entry). A seed tree that
+is already such a forest (its root is the ground, e.g. ``rays``) is searched the same way.
 """
 
 from __future__ import annotations
@@ -111,11 +112,11 @@ class TreeSearchState:
         parent, root = list(tree.parent), tree.root
         self.edges = list(ws.edges)
         if entries == 'border' and len(parent) == ws.n:
-            ground = ws.n
             parent.append(-1)
-            parent[root] = ground
-            root = ground
-            self.edges += [(b, ground) for b in ws.border_ids()]
+            parent[root] = ws.n
+            root = ws.n
+        if root == ws.n:
+            self.edges += [(b, ws.n) for b in ws.border_ids()]
         self.n_grid = ws.n
         self.dp = TreeDP(ws.target_flat, parent, root)
         self.parent = self.dp.parent
