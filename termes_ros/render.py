@@ -56,16 +56,19 @@ def draw_bars(ax: Any, heights: Any) -> None:
     ax.view_init(elev=35, azim=-60)
 
 
-def draw_tree(ax: Any, target: Any, parent: list, root: tuple[int, int] | None) -> None:
-    """The height map with the spanning tree over it (edges child -> parent) and the root."""
+def draw_tree(ax: Any, target: Any, parent: list, entries: list[tuple[int, int]]) -> None:
+    """The height map with the spanning tree over it (edges child -> parent) and its entries
+    (the root, or every entry of a forest hanging off the border)."""
     h = _heights(target)
     image = ax.imshow(h, cmap=CMAP, origin='upper', vmin=0, vmax=max(int(h.max()), 1))
     ax.figure.colorbar(image, ax=ax, shrink=0.8, label='height')
     segments = [((c, r), (pc, pr)) for r, c, pr, pc in parent]
     ax.add_collection(LineCollection(segments, colors='white', linewidths=1.2, alpha=0.9))
-    if root is not None:
-        ax.plot(root[1], root[0], marker='*', markersize=14, color='#ff4136',
-                markeredgecolor='black', label='root / entry')
+    if entries:
+        rows, cols = zip(*entries)
+        ax.plot(cols, rows, linestyle='none', marker='*', markersize=14 if len(entries) < 8 else 9,
+                color='#ff4136', markeredgecolor='black',
+                label='root / entry' if len(entries) == 1 else f'{len(entries)} entries')
         ax.legend(loc='upper right', fontsize=8, framealpha=0.8)
     for r, c in zip(*np.nonzero(h)):
         ax.text(c, r, str(h[r, c]), ha='center', va='center', fontsize=6, color='black')
@@ -129,7 +132,7 @@ def render(path: str | Path, heights: Any, title: str | None = None, plan: Plan 
     ax.set_title('structure')
     if tree:
         ax = fig.add_subplot(grid[0, 1])
-        draw_tree(ax, plan.target, plan.parent, plan.entries[0] if plan.entries else None)
+        draw_tree(ax, plan.target, plan.parent, [tuple(e) for e in plan.entries])
         ax.set_title(f'spanning tree (padded {plan.shape[0]}x{plan.shape[1]})')
     if gantt:
         draw_gantt(fig.add_subplot(grid[1, :]), gantt)

@@ -74,6 +74,7 @@ def summary(plan: Plan, seconds: float) -> list[str]:
         ('score', plan.stats()['score']),
         ('steps', steps),
         ('waves', plan.waves),
+        ('entry cells', len(plan.entries)),
         ('pickups + drop-offs', 2 * steps),
         ('blocks', blocks),
         ('steps / blocks', ratio),
