@@ -126,7 +126,8 @@ def test_plan_order_flag_is_recorded_in_the_plan_file(tmp_path, capsys):
 
 
 def test_bench_table2_schedules_both_orders_and_referees_them(capsys):
-    assert main(['bench', 'table2', '--models', 'giza_pyramid', '--robots', '3']) == 0
+    assert main(['bench', 'table2', '--models', 'giza_pyramid', '--robots', '3',
+                 '--paper-trees', 'rbr']) == 0
     out = capsys.readouterr().out
     rows = [line.split('|') for line in out.splitlines() if line.startswith('giza_pyramid')]
     paper, dag = rows[:2], rows[2:]
@@ -134,4 +135,4 @@ def test_bench_table2_schedules_both_orders_and_referees_them(capsys):
     assert all(col.split()[-1] == 'ok' for row in paper for col in row[1:4])
     assert len(dag) == 4 and all(len(row) == 4 for row in dag)
     assert all(col.split()[-1] == 'ok' for row in dag for col in row[1:3])
-    assert all(f'paper/{order}, 3 robots' in out for order in ORDERS)
+    assert all(f'paper/rbr/{order}, 3 robots' in out for order in ORDERS)

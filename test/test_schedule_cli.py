@@ -46,7 +46,8 @@ def test_schedule_bad_input_is_a_one_line_error(plan_file, tmp_path, capsys):
 
 
 def test_bench_table2_on_one_small_model(capsys):
-    assert main(['bench', 'table2', '--models', 'giza_pyramid', '--robots', '2', '3']) == 0
+    assert main(['bench', 'table2', '--models', 'giza_pyramid', '--robots', '2', '3',
+                 '--paper-trees', 'rbr']) == 0
     out = capsys.readouterr().out
     rows = [line for line in out.splitlines() if line.startswith('giza_pyramid')]
     paper, dag = rows[:3], rows[3:]
@@ -60,7 +61,17 @@ def test_bench_table2_on_one_small_model(capsys):
 
 def test_bench_table2_runs_the_dag_columns_once_when_both_trees_are_one(capsys):
     assert main(['bench', 'table2', '--models', 'giza_pyramid', '--robots', '2',
-                 '--dag-tree', 'rbr']) == 0
+                 '--dag-tree', 'rbr', '--paper-trees', 'rbr']) == 0
     rows = [line.split() for line in capsys.readouterr().out.splitlines()
             if line.startswith('giza_pyramid')]
     assert [row[1:3] for row in rows[2:]] == [['1', 'rbr'], ['2', 'rbr']]
+
+
+def test_bench_table2_prints_one_paper_table_per_tree(capsys):
+    assert main(['bench', 'table2', '--models', 'giza_pyramid', '--robots', '2',
+                 '--paper-trees', 'rbr', 'mst', '--dag-tree', 'rbr']) == 0
+    out = capsys.readouterr().out
+    assert 'paper rules, tree rbr' in out and 'paper rules, tree mst' in out
+    rows = [line for line in out.splitlines() if line.startswith('giza_pyramid')]
+    assert len(rows) == 2 + 2 + 2
+    assert all(f'paper/{tree}/rounds, 2 robots' in out for tree in ('rbr', 'mst'))

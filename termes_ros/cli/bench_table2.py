@@ -1,10 +1,11 @@
 """``termes bench table2``: the seed's Table 2, four building models on 1..8 robots.
 
-Two tables. Paper rules: plans each model on ``--tree`` (planner flags as ``termes plan``; the
-default tree here is ``rbr``) in every step order (:mod:`termes_ros.planning.expand`: the same
-steps, ordered differently within a wave), schedules it for every robot count under the paper
-rules on each order and prints batches, makespan and speed-up beside the published 1/2/3-robot
-time steps. DAG rules: on the ``--order`` plan of ``--tree`` and of ``--dag-tree`` (default
+Two tables. Paper rules: plans each model on every tree of ``--paper-trees`` (default ``rbr``
+and ``mst``, the seed's own tree; other planner flags as ``termes plan``) in every step order
+(:mod:`termes_ros.planning.expand`: the same steps, ordered differently within a wave),
+schedules it for every robot count under the paper rules on each order and prints batches,
+makespan and speed-up beside the published 1/2/3-robot time steps. DAG rules: on the
+``--order`` plan of ``--tree`` (default ``rbr``) and of ``--dag-tree`` (default
 ``rays``, a forest entered from the whole border), the collision-free DAG schedule and the one
 with ghost robots, each tree's figures on its own rows so that neither is mistaken for the other,
 with the lower bound of :func:`~termes_ros.planning.dag.lower_bound` (``bound``, strict),
@@ -49,8 +50,10 @@ def register(benches: argparse._SubParsersAction) -> None:
     add_planner_arguments(parser)
     parser.set_defaults(tree='rbr')
     parser.add_argument('--dag-tree', choices=TREE_KINDS, default='rays',
-                        help='a second tree for the DAG-rule columns (default: rays; the '
-                        'paper columns stay on --tree)')
+                        help='a second tree for the DAG-rule columns (default: rays; --tree '
+                        'is the first)')
+    parser.add_argument('--paper-trees', choices=TREE_KINDS, nargs='+', default=['rbr', 'mst'],
+                        metavar='TREE', help='trees of the paper-rule tables (default: rbr mst)')
     parser.add_argument('--robots', type=bounded_int(1), nargs='+', default=[1, 2, 3, 4, 8],
                         metavar='K', help='robot counts (default: 1 2 3 4 8)')
     parser.add_argument('--models', nargs='+', default=list(MODELS), metavar='NAME',
@@ -74,12 +77,15 @@ class _Gains:
     def __init__(self) -> None:
         self.base: dict[tuple[str, str], int] = {}
         self.gains: dict[tuple[str, int], list[float]] = {}
+        self.failed: dict[tuple[str, int], int] = {}
 
-    def add(self, label: str, model: str, k: int, makespan: int) -> float:
-        """Record one column's ``k``-robot makespan on one model (1 robot first); the speed-up."""
+    def add(self, label: str, model: str, k: int, makespan: int, ok: bool = True) -> float:
+        """Record one column's ``k``-robot makespan on one model (1 robot first) and whether
+        its schedule passed the referee; the speed-up."""
         base = self.base.setdefault((label, model), makespan)
         gain = base / makespan if makespan else 1.0
         self.gains.setdefault((label, k), []).append(gain)
+        self.failed[label, k] = self.failed.get((label, k), 0) + (not ok)
         return gain
 
     def summary(self, labels: list[str], robots: list[int]) -> list[str]:
@@ -87,21 +93,24 @@ class _Gains:
         lines = []
         for label in labels:
             for k in robots[1:]:
-                gains = self.gains[label, k]
-                lines.append(f'{label:>12}, {k} robots: speed-up {min(gains):.2f} .. '
-                             f'{max(gains):.2f}')
+                gains, failed = self.gains[label, k], self.failed[label, k]
+                note = f' ({failed} of {len(gains)} fail the referee)' if failed else ''
+                lines.append(f'{label:>18}, {k} robots: speed-up {min(gains):.2f} .. '
+                             f'{max(gains):.2f}{note}')
         return lines
 
 
-def _paper_rows(name: str, plans: dict[str, Plan], robots: list[int], gains: _Gains) -> None:
-    """Print the paper-rule rows of one model, one per robot count."""
+def _paper_rows(name: str, tree: str, plans: dict[str, Plan], robots: list[int],
+                gains: _Gains) -> None:
+    """Print the paper-rule rows of one model on one tree, one per robot count."""
     for k in robots:
         row = [f'{name:<13} {k:>2} {len(next(iter(plans.values())).steps):>5}']
         for order, plan in plans.items():
             sched = make_schedule(plan, k, PAPER)
-            gain = gains.add(f'{PAPER}/{order}', name, k, sched.makespan)
+            verdict = _verdict(plan, sched)
+            gain = gains.add(f'{PAPER}/{tree}/{order}', name, k, sched.makespan, verdict == 'ok')
             row.append(f'{len(sched.batches):>7} {sched.makespan:>12} {gain:>5.2f} '
-                       f'{_verdict(plan, sched):>6}')
+                       f'{verdict:>6}')
         row.append(_published(name, k))
         print(' | '.join(row), flush=True)
 
@@ -116,8 +125,8 @@ def _dag_rows(name: str, tree: str, plan: Plan, robots: list[int], gains: _Gains
         bounds = lower_bound(plan, k)
         for label, collisions in DAG_COLUMNS:
             sched = make_schedule(plan, k, DAG, collisions=collisions)
-            gain = gains.add(f'{label}/{tree}', name, k, sched.makespan)
             verdict = _verdict(plan, sched)
+            gain = gains.add(f'{label}/{tree}', name, k, sched.makespan, verdict == 'ok')
             cell = f'{sched.makespan:>6} {gain:>5.2f}'
             if collisions:
                 failed += verdict != 'ok'
@@ -142,12 +151,14 @@ def run(args: argparse.Namespace) -> int:
     heights = {name: load_structure(name) for name in args.models}
     paper = ' | '.join(f'{"batches":>7} {PAPER + "/" + order:>12} {"x":>5} {"valid":>6}'
                        for order in ORDERS)
-    print(f'\npaper rules, tree {args.tree}')
-    print(f'{"model":<13} {"K":>2} {"steps":>5} | {paper} | {"published":>9} {"x":>5}')
-    for name in args.models:
-        plans = {order: make_plan(heights[name], **dict(options, order=order))
-                 for order in ORDERS}
-        _paper_rows(name, plans, robots, gains)
+    paper_trees = list(dict.fromkeys(args.paper_trees))
+    for tree in paper_trees:
+        print(f'\npaper rules, tree {tree}')
+        print(f'{"model":<13} {"K":>2} {"steps":>5} | {paper} | {"published":>9} {"x":>5}')
+        for name in args.models:
+            plans = {order: make_plan(heights[name], **dict(options, tree=tree, order=order))
+                     for order in ORDERS}
+            _paper_rows(name, tree, plans, robots, gains)
     print(f'\nDAG rules, {args.order} order (ceil = 1-robot makespan / critical path)')
     print(f'{"model":<13} {"K":>2} {"tree":<6} {"steps":>5} | {"dag":>6} {"x":>5} '
           f'{"bound":>6} {"/bnd":>5} {"cpb":>6} {"/cpb":>5} {"valid":>6} | '
@@ -157,11 +168,11 @@ def run(args: argparse.Namespace) -> int:
         for tree in trees:
             plan = make_plan(heights[name], **dict(options, tree=tree))
             failed += _dag_rows(name, tree, plan, robots, gains)
-    labels = [f'{PAPER}/{order}' for order in ORDERS]
+    labels = [f'{PAPER}/{tree}/{order}' for tree in paper_trees for order in ORDERS]
     labels += [f'{label}/{tree}' for tree in trees for label, _ in DAG_COLUMNS]
     print('\n'.join(gains.summary(labels, robots)))
     for k in (2, 3):
         published = [p[0] / p[k - 1] for p in PUBLISHED.values()]
-        print(f'{"published":>12}, {k} robots: speed-up {min(published):.2f} .. '
+        print(f'{"published":>18}, {k} robots: speed-up {min(published):.2f} .. '
               f'{max(published):.2f}')
     return 1 if failed else 0
