@@ -5,9 +5,12 @@ planner:
   ros__parameters:
     # Structure file (.txt .csv .json .yaml .npy) or built-in name (config/structures/).
     structure: castle
-    # Spanning tree: mst, rbr, rmst, bfs, random; local-search flips on it (0: none).
+    # Spanning tree: mst, rbr, rmst, bfs, random, or the rays forest; local-search flips on it
+    # (0: none).
     tree: mst
     search_flips: 0
+    # Robots take the shortest way over the cells no step builds on (false: the tree as it is).
+    short_trips: true
     seed: 0
     # Rings of empty cells around the structure (-1: the planner's default).
     pad: -1

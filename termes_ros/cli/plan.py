@@ -33,6 +33,9 @@ def bounded_int(low: int, high: int | None = None):
     return parse
 
 
+TRIPS = ('short', 'tree')
+
+
 def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags that choose how a structure is planned."""
     parser.add_argument('--tree', choices=TREE_KINDS, default='mst',
@@ -44,13 +47,17 @@ def add_planner_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--order', choices=ORDERS, default=LEVEL,
                         help='step order within a wave: level by level, depth-first, or in '
                         'rounds (same steps; default: level)')
+    parser.add_argument('--trips', choices=TRIPS, default='short',
+                        help='short: robots take the shortest way over the cells no step builds '
+                        'on (same steps); tree: they walk the planning tree as it is, as in the '
+                        'seed (default: short)')
     add_search_arguments(parser)
 
 
 def planner_options(args: argparse.Namespace) -> dict:
     """The ``make_plan`` keyword arguments the parsed flags ask for."""
     return {'tree': args.tree, 'pad': args.pad, 'seed': args.seed, 'order': args.order,
-            **search_options(args)}
+            'short_trips': args.trips == 'short', **search_options(args)}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -75,6 +82,7 @@ def summary(plan: Plan, seconds: float) -> list[str]:
         ('steps', steps),
         ('waves', plan.waves),
         ('entry cells', len(plan.entries)),
+        ('path cells per step', f'{sum(len(s.path) for s in plan.steps) / max(steps, 1):.1f}'),
         ('pickups + drop-offs', 2 * steps),
         ('blocks', blocks),
         ('steps / blocks', ratio),

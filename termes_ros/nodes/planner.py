@@ -1,7 +1,8 @@
 """The ``planner`` node: plans a structure once and publishes the plan and its batches, latched.
 
 Parameters (read-only): ``structure`` (file path or built-in name), ``tree``, ``search_flips``,
-``seed``, ``pad`` (-1: the planner's default), ``robots`` and ``rules`` (what the batches are cut
+``seed``, ``pad`` (-1: the planner's default), ``short_trips`` (robots take the shortest way over
+the cells no step builds on; false: the planning tree as it is), ``robots`` and ``rules`` (what the batches are cut
 for and what the coordinator is to enforce). Topics: ``/termes/plan`` (termes_msgs/Plan, depth
 1) and ``/termes/batches`` (termes_msgs/StepBatch, one message per batch, depth = batch count),
 both RELIABLE + TRANSIENT_LOCAL so late joiners get everything.
@@ -31,11 +32,14 @@ class PlannerNode(Node):
         super().__init__('planner', **kwargs)
         structure = common.declare(self, 'structure', 'castle',
                                    'structure file (.txt .csv .json .yaml .npy) or built-in name')
-        tree = common.declare(self, 'tree', 'mst', 'spanning tree: mst, rbr, rmst, bfs, random')
+        tree = common.declare(self, 'tree', 'mst',
+                              'spanning tree: mst, rbr, rmst, bfs, random, or the rays forest')
         flips = common.declare(self, 'search_flips', 0, 'local-search flips on the tree (0: none)')
         seed = common.declare(self, 'seed', 0, 'seed of every random choice')
         pad = common.declare(self, 'pad', -1, 'rings of empty cells around the structure '
                                               '(-1: planner default)')
+        short_trips = common.declare(self, 'short_trips', True,
+                                     'shortest ways over the cells no step builds on')
         robots = common.declare(self, 'robots', 3, 'robot count the batches are cut for')
         rules = common.declare(self, 'rules', 'paper', 'synchronization rules: paper or dag')
         if rules not in RULES:
@@ -43,7 +47,7 @@ class PlannerNode(Node):
         if robots < 1:
             raise TermesInputError(f'robots must be at least 1, got {robots}')
         plan = make_plan(load_structure(structure), tree=tree, pad=None if pad < 0 else pad,
-                         seed=seed, search_flips=flips)
+                         seed=seed, search_flips=flips, short_trips=short_trips)
         pid = plan_id(plan)
         batches = paper_batches(plan, robots)
         stamp = self.get_clock().now().to_msg()

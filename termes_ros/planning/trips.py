@@ -1,0 +1,55 @@
+"""Short trips over the flat ground: re-hang the cells a plan never builds on.
+
+A plan's markers leave many cells at height 0 in every wave: the padding, most empty cells. A
+robot's way to a cell is its tree path, so a tree that grows depth-first through the padding
+(``mst``: about 100 cells per trip on the castle) makes long trips that no marker needs. Re-hang
+a *flat* cell from its parent onto a flat neighbour whose own way to the root is flat: between
+two flat cells the marker conditions (planning.md section 4) always hold, and every other pair
+of cell and parent is one the tree already had, with a subtree that can only have lost cells
+(so its conditions, S2' included, still hold). The markers, hence the steps and the score, are
+the same; every way to the root is the shortest these moves allow, never longer than before.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+from termes_ros.planning.trees import RootedTree
+from termes_ros.planning.workspace import Workspace
+
+
+def flat_cells(markers: list[list[int]]) -> list[bool]:
+    """Whether each node stays at height 0 at every wave boundary."""
+    return [not any(m) for m in markers]
+
+
+def shorten_trips(ws: Workspace, tree: RootedTree, markers: list[list[int]]) -> RootedTree:
+    """``tree`` with its flat cells re-hung for the shortest ways to the root (same markers).
+
+    ``markers``: the global markers of every node of ``tree`` (the grid, plus the ground node
+    ``ws.n`` when ``tree`` is a forest: any flat border cell may then become an entry). A
+    breadth-first search from the root where a node can be reached from its own parent, and a
+    flat cell also from a flat neighbour whose way to the root is all flat (*flat-rooted*);
+    ties keep the old parent. Every depth is at most what it was. O(cells).
+    """
+    flat = flat_cells(markers)
+    children = tree.children
+    ground = tree.root if tree.root == ws.n else -1
+    parent = [-1] * tree.n
+    flat_rooted = [False] * tree.n
+    flat_rooted[tree.root] = flat[tree.root]
+    seen = [False] * tree.n
+    seen[tree.root] = True
+    queue = deque([tree.root])
+    while queue:
+        u = queue.popleft()
+        reach = list(children[u])
+        if flat_rooted[u]:
+            reach += [w for w in (ws.border_ids() if u == ground else ws.neighbors(u)) if flat[w]]
+        for v in reach:
+            if not seen[v]:
+                seen[v] = True
+                parent[v] = u
+                flat_rooted[v] = flat_rooted[u] and flat[v]
+                queue.append(v)
+    return RootedTree(parent, tree.root)
