@@ -51,6 +51,13 @@ def test_flat_cells_take_the_shortest_way_and_built_cells_keep_their_parent():
     distance = nx.single_source_shortest_path_length(ground, tree.root)
     assert len(distance) > len(built)
     assert all(short.depth[v] == d for v, d in distance.items())
+    # no way gets longer, and a cell changes parent only to get a shorter one
+    assert all(a <= b for a, b in zip(short.depth, tree.depth))
+    moved = [v for v in range(ws.n) if short.parent[v] != tree.parent[v]]
+    assert moved and all(short.depth[v] < tree.depth[v] for v in moved)
+    rbr = build_tree(ws, 'rbr')
+    rbr_markers = TreeDP(ws.target_flat, rbr.parent, rbr.root).global_markers()
+    assert shorten_trips(ws, rbr, rbr_markers).depth == rbr.depth
     plan = make_plan(load_structure('taj_mahal'))
     walked = make_plan(load_structure('taj_mahal'), short_trips=False)
     assert plan.extra['trips'] == 'short' and walked.extra['trips'] == 'tree'

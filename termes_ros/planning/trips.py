@@ -12,8 +12,6 @@ the same; every way to the root is the shortest these moves allow, never longer 
 
 from __future__ import annotations
 
-from collections import deque
-
 from termes_ros.planning.trees import RootedTree
 from termes_ros.planning.workspace import Workspace
 
@@ -28,9 +26,10 @@ def shorten_trips(ws: Workspace, tree: RootedTree, markers: list[list[int]]) -> 
 
     ``markers``: the global markers of every node of ``tree`` (the grid, plus the ground node
     ``ws.n`` when ``tree`` is a forest: any flat border cell may then become an entry). A
-    breadth-first search from the root where a node can be reached from its own parent, and a
-    flat cell also from a flat neighbour whose way to the root is all flat (*flat-rooted*);
-    ties keep the old parent. Every depth is at most what it was. O(cells).
+    breadth-first search from the root, layer by layer, where a node can be reached from its
+    own parent and a flat cell also from a flat neighbour whose way to the root is all flat
+    (*flat-rooted*); at equal depth the old parent wins, so a way only changes to get shorter.
+    Every depth is at most what it was. O(cells).
     """
     flat = flat_cells(markers)
     children = tree.children
@@ -40,16 +39,25 @@ def shorten_trips(ws: Workspace, tree: RootedTree, markers: list[list[int]]) -> 
     flat_rooted[tree.root] = flat[tree.root]
     seen = [False] * tree.n
     seen[tree.root] = True
-    queue = deque([tree.root])
-    while queue:
-        u = queue.popleft()
-        reach = list(children[u])
-        if flat_rooted[u]:
-            reach += [w for w in (ws.border_ids() if u == ground else ws.neighbors(u)) if flat[w]]
-        for v in reach:
-            if not seen[v]:
-                seen[v] = True
-                parent[v] = u
-                flat_rooted[v] = flat_rooted[u] and flat[v]
-                queue.append(v)
+    layer = [tree.root]
+    while layer:
+        reached: list[int] = []
+        for u in layer:
+            reached += [v for v in children[u] if _take(v, u, seen, parent)]
+        for u in layer:
+            if flat_rooted[u]:
+                near = ws.border_ids() if u == ground else ws.neighbors(u)
+                reached += [w for w in near if flat[w] and _take(w, u, seen, parent)]
+        for v in reached:
+            flat_rooted[v] = flat_rooted[parent[v]] and flat[v]
+        layer = reached
     return RootedTree(parent, tree.root)
+
+
+def _take(v: int, u: int, seen: list[bool], parent: list[int]) -> bool:
+    """Hang ``v`` off ``u`` unless it is already hung; whether it was."""
+    if seen[v]:
+        return False
+    seen[v] = True
+    parent[v] = u
+    return True
