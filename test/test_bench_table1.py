@@ -1,4 +1,5 @@
-"""``termes bench table1`` streams its rows and resumes a stopped run (tiny searches)."""
+"""``termes bench table1`` streams its rows and resumes a stopped run; ``termes bench search``
+prints the search speed (tiny searches)."""
 
 import json
 
@@ -39,3 +40,12 @@ def test_resume_refuses_rows_of_other_settings(tmp_path, capsys):
     assert main(args + ['--flips', '4', '--resume']) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'other settings' in err[0]
+
+
+def test_bench_search_prints_one_speed_per_seed_tree_and_emptiness(capsys):
+    assert main(['bench', 'search', '--instances', '1', '--flips', '5']) == 0
+    out = capsys.readouterr().out.splitlines()
+    rows = [line.split() for line in out if line.strip().startswith(('30%', '70%'))]
+    assert [row[1] for row in rows] == ['rbr', 'mst', 'rmst'] * 2
+    assert all(row[2] == '5' and float(row[4]) > 0 for row in rows)
+    assert 'target 1000' in out[-1]

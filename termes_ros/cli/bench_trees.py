@@ -60,10 +60,12 @@ def check_plan(plan: Plan, what: str) -> None:
         raise TermesInputError(f'{what} failed the simulator: {result.error}')
 
 
-def add_instance_arguments(parser: argparse.ArgumentParser, seed_help: str) -> None:
-    """``--instances`` and ``--seed``: which random structures a Table 1 benchmark plans."""
-    parser.add_argument('--instances', type=positive_int, default=100,
-                        help='random structures per emptiness (default 100)')
+def add_instance_arguments(parser: argparse.ArgumentParser, seed_help: str,
+                           count: int = 100) -> None:
+    """``--instances`` (default ``count``) and ``--seed``: which random structures a Table 1
+    benchmark plans."""
+    parser.add_argument('--instances', type=positive_int, default=count,
+                        help=f'random structures per emptiness (default {count})')
     parser.add_argument('--seed', type=int, default=0, help=seed_help)
 
 
