@@ -3,9 +3,9 @@
 Parameters (read-only): ``structure`` (file path or built-in name), ``tree``, ``search_flips``,
 ``seed``, ``pad`` (-1: the planner's default), ``short_trips`` (robots take the shortest way over
 the cells no step builds on; false: the planning tree as it is), ``robots`` and ``rules`` (what
-the batches are cut for and what the coordinator is to enforce). Topics: ``/termes/plan`` (termes_msgs/Plan, depth
-1) and ``/termes/batches`` (termes_msgs/StepBatch, one message per batch, depth = batch count),
-both RELIABLE + TRANSIENT_LOCAL so late joiners get everything.
+the batches are cut for and what the coordinator is to enforce). Topics: ``/termes/plan``
+(termes_msgs/Plan, depth 1) and ``/termes/batches`` (termes_msgs/StepBatch, one message per
+batch, depth = batch count), both RELIABLE + TRANSIENT_LOCAL so late joiners get everything.
 """
 
 from __future__ import annotations
