@@ -61,16 +61,15 @@ class NodePlan:
 
 
 def relay_plan(kid: NodePlan) -> NodePlan | None:
-    """The plan of an empty cell whose only busy child never rises above 1, or None.
+    """The plan of an empty cell whose only busy child, not itself a relay, never rises above
+    1, or None.
 
     Such a node stays at 0 (cost 0) and passes its child's activity through, its child at
     delay 0; the result is what :func:`solve_node` computes, in O(K). A relay's own relay is
-    the same plan: a chain of such nodes shares one plan object, O(1) per node. Long chains
-    of empty cells are common (padding, depth-first trees), so this is the local search's
-    most frequent solve.
+    the same plan (:meth:`TreeDP.solve` returns the child's plan object), so a chain of such
+    nodes shares one plan, O(1) per node. Long chains of empty cells are common (padding,
+    depth-first trees), so this is the local search's most frequent solve.
     """
-    if kid.relay:
-        return kid
     if any(r is not None and r[1] > 0 for r in kid.req):
         return None
     req = [None if r is None else (0, -1, 1 if r[3] >= 2 else INF, r[3]) for r in kid.req]
