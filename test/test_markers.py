@@ -174,7 +174,7 @@ def test_closed_form_dp_matches_enumeration_on_random_bounds():
     """The O(K) DP finds the cheapest, then shortest, legal markers; None exactly when the
     bounds conflict; a delayed child read in place (with or without the bounds' prefix
     states) gives what merging it first gives."""
-    from termes_ros.planning.markers import _backtrack, _markers_dp, _merge
+    from termes_ros.planning.markers import _markers_dp, _merge, _node_plan
 
     rng = np.random.default_rng(5)
     checked = {'none': 0, 'unreachable': 0, 'solved': 0}
@@ -184,7 +184,7 @@ def test_closed_form_dp_matches_enumeration_on_random_bounds():
         lo = [INF] + [int(x) if x <= cap else INF for x in rng.integers(0, cap + 3, k)]
         a = [-1] + [int(x) for x in rng.integers(-1, cap, k)]
         b = [INF] + [int(x) if x <= cap + 1 else INF for x in rng.integers(0, cap + 3, k)]
-        bounds = (lo, a, b, [-1] * (k + 1), [False] * (k + 1))
+        bounds = (lo, a, b, [-1] * (k + 1))
         picks = []
         got = _markers_dp(bounds, target, cap, picks=picks)
         feasible, found = _brute_markers(lo, a, b, target, cap)
@@ -200,14 +200,13 @@ def test_closed_form_dp_matches_enumeration_on_random_bounds():
         shortest = min(len(m) - 1 for m in found
                        if sum(abs(x - y) for x, y in zip(m, m[1:])) == best)
         assert got[1] == shortest
-        m = _backtrack(picks, got[1], target)
+        m = _node_plan(picks, got[1], target, bounds[3], []).m
         assert m in found and sum(abs(x - y) for x, y in zip(m, m[1:])) == best
         checked['solved'] += 1
         # the same bounds as a delayed child of other bounds: in place == merged
         d = 2 * int(rng.integers(0, 3))
         kid = NodePlan([0] * (k + 1), [None] + list(zip(lo[1:], a[1:], b[1:], [0] * k)), 0, [])
-        base = ([INF, int(rng.integers(0, cap + 1))], [-1, -1], [INF, INF], [-1, -1],
-                [False, True])
+        base = ([INF, int(rng.integers(0, cap + 1))], [-1, -1], [INF, INF], [-1, 0])
         merged = tuple(list(x) for x in base)
         _merge(merged, kid, d)
         prefix = ([], [])

@@ -87,9 +87,14 @@ def _zeros(length: int) -> list[int]:
     return z
 
 
-def _merge(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int) -> None:
-    """Merge ``kid``'s demands, delayed by ``d`` waves, into ``bounds`` (extending them)."""
-    lo_b, a_b, b_b, top_b, act = bounds
+def _merge(bounds: tuple[list, list, list, list], kid: NodePlan, d: int) -> None:
+    """Merge ``kid``'s demands, delayed by ``d`` waves, into ``bounds`` (extending them).
+
+    ``bounds`` are per wave: the least L, the greatest A, the least B and the greatest top of
+    the merged demands (``top`` -1: no child is busy in that wave, as a busy subtree's top is
+    at least 0).
+    """
+    lo_b, a_b, b_b, top_b = bounds
     need = d + kid.waves + 1
     grow = need - len(lo_b)
     if grow > 0:
@@ -97,14 +102,12 @@ def _merge(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int) -
         a_b.extend([-1] * grow)
         b_b.extend([INF] * grow)
         top_b.extend([-1] * grow)
-        act.extend([False] * grow)
     req = kid.req
     for j in range(1, kid.waves + 1):
         r = req[j]
         if r is None:
             continue
         w = j + d
-        act[w] = True
         if r[0] < lo_b[w]:
             lo_b[w] = r[0]
         if r[1] > a_b[w]:
@@ -115,7 +118,7 @@ def _merge(bounds: tuple[list, list, list, list, list], kid: NodePlan, d: int) -
             top_b[w] = r[3]
 
 
-def _markers_dp(bounds: tuple[list, list, list, list, list], target: int, cap: int,
+def _markers_dp(bounds: tuple[list, ...], target: int, cap: int,
                 kid: NodePlan | None = None, d: int = 0, picks: list[int] | None = None,
                 prefix: tuple[list, list] | None = None) -> tuple[float, int] | None:
     """Cheapest markers ``m[0..K']`` under ``bounds`` (with ``kid`` merged at delay ``d``).
@@ -131,7 +134,7 @@ def _markers_dp(bounds: tuple[list, list, list, list, list], target: int, cap: i
     Returns None when no markers exist for waves ``1..K`` (the bounds conflict), else
     ``(2 * ascent - target + K' / (K + 3), K')``: the fraction ranks equal costs by plan length;
     ``(INF, -1)`` when the target is out of reach after ``K + 2`` waves. ``picks`` (if given)
-    receives, per wave, what :func:`_backtrack` needs to read the markers.
+    receives, per wave, what :func:`_node_plan` needs to read the markers.
 
     ``prefix``: ``(states, picks)`` of the bounds alone (``kid`` None, empty lists given),
     filled with the state ``(c, x, s1, s2)`` after every wave. Given with a ``kid``, the waves
@@ -216,30 +219,49 @@ def _markers_dp(bounds: tuple[list, list, list, list, list], target: int, cap: i
     return 2 * best - target + best_k / (k + 3), best_k
 
 
-def _backtrack(picks: list[int], kk: int, target: int) -> list[int]:
-    """Markers of a cheapest plan ending at ``target`` after ``kk`` waves.
+def _node_plan(picks: list[int], kk: int, target: int, tops: list[int],
+               delays: list[tuple[int, int]]) -> NodePlan:
+    """The plan whose markers end at ``target`` after ``kk`` waves, with its demands.
 
     ``picks[j - 1]`` is what :func:`_markers_dp` recorded for wave ``j``: the highest height
-    the markers may come from before a rise, the lowest before a fall. O(kk).
+    the markers may come from before a rise (odd ``j``), the lowest before a fall (even ``j``);
+    ``tops[j]`` the children's greatest top in wave ``j`` (-1: none busy; waves past the list
+    are idle). Reads the markers backwards and builds each wave's demand on the way. O(kk).
     """
     m = [0] * (kk + 1)
-    h = target
-    m[kk] = h
+    req: list = [None] * (kk + 1)
+    k = len(tops) - 1
+    h = m[kk] = target
+    cost = 0
     for j in range(kk, 0, -1):
         p = picks[j - 1]
         if j & 1:
+            hi = h
             if p < h:
                 h = p
-        elif p > h:
-            h = p
+            lo = h
+        else:
+            lo = h
+            if p > h:
+                h = p
+            hi = h
         m[j - 1] = h
-    return m
+        below = tops[j] if j <= k else -1
+        if lo < hi:
+            cost += hi - lo
+            top = hi - 1 if hi - 1 > below else below
+        elif below < 0:
+            continue
+        else:
+            top = below
+        req[j] = (lo, hi - 1, hi + 1 if below >= hi + 2 else INF, top)
+    return NodePlan(m, req, cost, delays)
 
 
 EXTRA_DELAYS = 2
 
 
-def _place(bounds: tuple[list, list, list, list, list], kid: NodePlan, first: bool,
+def _place(bounds: tuple[list, list, list, list], kid: NodePlan, first: bool,
            target: int, cap: int, picks: list[int]) -> tuple[int, int]:
     """The delay of ``kid`` on its parent's clock; merges it into ``bounds`` there.
 
@@ -287,30 +309,28 @@ def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodeP
         if target > cap:
             raise TermesInputError('the entry cell cannot reach its target height')
         return NodePlan([0, target], [None, (0, target - 1, INF, target - 1)], target, [])
+    if len(kids) == 1:
+        child, kid = kids[0]
+        picks = []
+        solved = _markers_dp(_NO_BOUNDS, target, cap, kid, 0, picks)
+        if solved is None or solved[1] < 0:
+            raise TermesInputError('padding too small: no ramp reaches the entry cell')
+        tops = [-1 if r is None else r[3] for r in kid.req]
+        return _node_plan(picks, solved[1], target, tops, [(child, 0)])
     kids = sorted(kids, key=lambda ck: (-ck[1].waves, ck[0]))
-    bounds: tuple[list, list, list, list, list] = ([INF], [-1], [INF], [-1], [False])
-    picks: list[int] = []
+    bounds: tuple[list, list, list, list] = ([INF], [-1], [INF], [-1])
+    picks = []
     delays = []
     for i, (child, kid) in enumerate(kids):
         d, kk = _place(bounds, kid, i == 0, target, cap, picks)
         delays.append((child, d))
     if kk < 0:
         raise TermesInputError('padding too small: no ramp reaches the entry cell')
-    m = _backtrack(picks, kk, target)
-    lo_b, a_b, b_b, top_b, act = bounds
-    k = len(lo_b) - 1
-    req: list = [None] * len(m)
-    cost = 0
-    for j in range(1, len(m)):
-        x, y = m[j - 1], m[j]
-        lo, hi = (x, y) if x <= y else (y, x)
-        cost += hi - lo
-        below = top_b[j] if j <= k else -1
-        if lo == hi and (j > k or not act[j]):
-            continue
-        top = hi - 1 if lo < hi and hi - 1 > below else below
-        req[j] = (lo, hi - 1, hi + 1 if below >= hi + 2 else INF, top)
-    return NodePlan(m, req, cost, delays)
+    return _node_plan(picks, kk, target, bounds[3], delays)
+
+
+_NO_BOUNDS = ([INF], [-1], [INF])
+"""The bounds of a node without children (never mutated)."""
 
 
 def ground_plan(kids: list[tuple[int, NodePlan]]) -> NodePlan:
