@@ -246,16 +246,21 @@ class TreeSearchState:
             after += c
         return after, reached
 
-    def _climb(self, y: int, log: list, shared: CycleScoring | None) -> int:
+    def _climb(self, y: int, log: list, shared: CycleScoring | None,
+               scoring: bool = False) -> int:
         """Re-solve ``y`` and its ancestors while their demands change; the cost change.
 
         With ``shared``, the change above ``shared.top`` depends only on the top's new
         demands: ``shared.above`` maps them (by identity, the entry holding them alive) to it,
         so the candidates of one cycle climb from their common top once per distinct demands,
         not once each (the plans above the top are then left as they were: scoring only).
-        O(climbed nodes) node solves.
+        When ``scoring``, a relay plan replacing a relay plan skips the chain of ancestors that
+        pass it through: each holds a relay with the old demands (cost 0) and would take the
+        new one, so only the chain's last node, the one its parent reads, is set. O(climbed
+        nodes) node solves.
         """
         parent, plans, dp = self.parent, self.plans, self.dp
+        children, target, ground = dp.children, dp.target, dp.ground
         delta = 0
         while True:
             old = plans[y]
@@ -268,9 +273,19 @@ class TreeSearchState:
                 req = None if new is None else new.req
                 hit = shared.above.get(id(req))
                 if hit is None:
-                    hit = shared.above[id(req)] = (req, self._climb(parent[y], log, None))
+                    hit = shared.above[id(req)] = (req, self._climb(parent[y], log, None, True))
                 return delta + hit[1]
             y = parent[y]
+            if scoring and new is not None and new.relay and old is not None and old.relay:
+                last = -1
+                while len(children[y]) == 1 and target[y] == 0 and y != ground:
+                    last = y
+                    y = parent[y]
+                    if y < 0:
+                        return delta
+                if last >= 0:
+                    log.append((last, plans[last]))
+                    plans[last] = new
 
     def _restore(self, delta: int, log: list) -> None:
         """Put back the plans and score a :meth:`_rescore` changed. O(its log)."""
