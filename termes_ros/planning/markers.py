@@ -37,6 +37,13 @@ from termes_ros.planning.trees import RootedTree
 
 INF = 1 << 30
 
+Demand = tuple[int, int, int, int]
+"""What a busy subtree demands of its parent in one wave: ``(L, A, B, top)``."""
+Demands = tuple[Demand | None, ...]
+"""A plan's demands per wave of its local clock (index 0 unused; None: idle)."""
+Bounds = tuple[list[int], ...]
+"""Per-wave least L, greatest A, least B (and greatest top) of merged demands."""
+
 
 class NodePlan:
     """One node's solved plan on its local clock.
@@ -50,7 +57,7 @@ class NodePlan:
 
     __slots__ = ('m', 'req', 'cost', 'delays', 'relay', 'waves')
 
-    def __init__(self, m: list[int], req: list, cost: int,
+    def __init__(self, m: list[int], req: Demands, cost: int,
                  delays: list[tuple[int, int]], relay: bool = False) -> None:
         self.m = m
         self.req = req
@@ -72,7 +79,7 @@ def relay_plan(kid: NodePlan) -> NodePlan | None:
     """
     if any(r is not None and r[1] > 0 for r in kid.req):
         return None
-    req = [None if r is None else (0, -1, 1 if r[3] >= 2 else INF, r[3]) for r in kid.req]
+    req = tuple([None if r is None else (0, -1, 1 if r[3] >= 2 else INF, r[3]) for r in kid.req])
     return NodePlan(_zeros(len(req)), req, 0, [], relay=True)
 
 
@@ -87,7 +94,7 @@ def _zeros(length: int) -> list[int]:
     return z
 
 
-def _merge(bounds: tuple[list, list, list, list], kid: NodePlan, d: int) -> None:
+def _merge(bounds: Bounds, kid: NodePlan, d: int) -> None:
     """Merge ``kid``'s demands, delayed by ``d`` waves, into ``bounds`` (extending them).
 
     ``bounds`` are per wave: the least L, the greatest A, the least B and the greatest top of
@@ -118,7 +125,7 @@ def _merge(bounds: tuple[list, list, list, list], kid: NodePlan, d: int) -> None
             top_b[w] = r[3]
 
 
-def _markers_dp(bounds: tuple[list, ...], target: int, cap: int,
+def _markers_dp(bounds: Bounds, target: int, cap: int,
                 kid: NodePlan | None = None, d: int = 0, picks: list[int] | None = None,
                 prefix: tuple[list, list] | None = None) -> tuple[float, int] | None:
     """Cheapest markers ``m[0..K']`` under ``bounds`` (with ``kid`` merged at delay ``d``).
@@ -143,7 +150,7 @@ def _markers_dp(bounds: tuple[list, ...], target: int, cap: int,
     lo_b, a_b, b_b = bounds[0], bounds[1], bounds[2]
     nb = len(lo_b)
     k = nb - 1
-    kreq: list = []
+    kreq: Demands = ()
     kd = 0
     if kid is not None:
         kreq = kid.req
@@ -229,7 +236,7 @@ def _node_plan(picks: list[int], kk: int, target: int, tops: list[int],
     are idle). Reads the markers backwards and builds each wave's demand on the way. O(kk).
     """
     m = [0] * (kk + 1)
-    req: list = [None] * (kk + 1)
+    req: list[Demand | None] = [None] * (kk + 1)
     k = len(tops) - 1
     h = m[kk] = target
     cost = 0
@@ -255,13 +262,13 @@ def _node_plan(picks: list[int], kk: int, target: int, tops: list[int],
         else:
             top = below
         req[j] = (lo, hi - 1, hi + 1 if below >= hi + 2 else INF, top)
-    return NodePlan(m, req, cost, delays)
+    return NodePlan(m, tuple(req), cost, delays)
 
 
 EXTRA_DELAYS = 2
 
 
-def _place(bounds: tuple[list, list, list, list], kid: NodePlan, first: bool,
+def _place(bounds: Bounds, kid: NodePlan, first: bool,
            target: int, cap: int, picks: list[int]) -> tuple[int, int]:
     """The delay of ``kid`` on its parent's clock; merges it into ``bounds`` there.
 
@@ -273,7 +280,7 @@ def _place(bounds: tuple[list, list, list, list], kid: NodePlan, first: bool,
     """
     d = 0
     trial: list[int] = []
-    prefix = None
+    prefix: tuple[list, list] | None = None
     while (solved := _markers_dp(bounds, target, cap, kid, d, trial, prefix)) is None:
         d += 2
         trial = []
@@ -308,17 +315,17 @@ def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodeP
             return None
         if target > cap:
             raise TermesInputError('the entry cell cannot reach its target height')
-        return NodePlan([0, target], [None, (0, target - 1, INF, target - 1)], target, [])
+        return NodePlan([0, target], (None, (0, target - 1, INF, target - 1)), target, [])
     if len(kids) == 1:
         child, kid = kids[0]
-        picks = []
+        picks: list[int] = []
         solved = _markers_dp(_NO_BOUNDS, target, cap, kid, 0, picks)
         if solved is None or solved[1] < 0:
             raise TermesInputError('padding too small: no ramp reaches the entry cell')
         tops = [-1 if r is None else r[3] for r in kid.req]
         return _node_plan(picks, solved[1], target, tops, [(child, 0)])
     kids = sorted(kids, key=lambda ck: (-ck[1].waves, ck[0]))
-    bounds: tuple[list, list, list, list] = ([INF], [-1], [INF], [-1])
+    bounds: Bounds = ([INF], [-1], [INF], [-1])
     picks = []
     delays = []
     for i, (child, kid) in enumerate(kids):
@@ -340,7 +347,7 @@ def ground_plan(kids: list[tuple[int, NodePlan]]) -> NodePlan:
     (enforced by the entries' own cap); every entry subtree starts at wave 1.
     """
     waves = max((kid.waves for _, kid in kids), default=0)
-    return NodePlan([0] * (waves + 1), [None] * (waves + 1), 0, [(c, 0) for c, _ in kids])
+    return NodePlan([0] * (waves + 1), (None,) * (waves + 1), 0, [(c, 0) for c, _ in kids])
 
 
 MEMO_LIMIT = 100_000
@@ -367,8 +374,8 @@ class TreeDP:
             if p >= 0:
                 self.children[p].append(v)
         self.plans: list[NodePlan | None] = [None] * len(parent)
-        self.memo: dict[tuple, tuple[NodePlan, list]] = {}
-        self.interned: dict[tuple, tuple] = {}
+        self.memo: dict[tuple, tuple[NodePlan | None, list[Demands]]] = {}
+        self.interned: dict[Demands, Demands] = {}
         self.score = 0
         for v in reversed(RootedTree(self.parent, root).preorder):
             plan = self.plans[v] = self.solve(v)
@@ -393,7 +400,7 @@ class TreeDP:
                 return None
             if kid.relay:
                 return kid
-        kids = [(c, plans[c]) for c in children if plans[c] is not None]
+        kids = [(c, kp) for c in children if (kp := plans[c]) is not None]
         if v == self.ground:
             return ground_plan(kids)
         if self.target[v] == 0 and len(kids) <= 1:
@@ -421,9 +428,8 @@ class TreeDP:
         self.memo[key] = (plan, [k.req for _, k in kids])
         return plan
 
-    def _intern(self, req: list) -> tuple:
-        t = tuple(req)
-        return self.interned.setdefault(t, t)
+    def _intern(self, req: Demands) -> Demands:
+        return self.interned.setdefault(req, req)
 
     def entries(self) -> list[int]:
         """The entry cells: the root, or the ground's children."""
