@@ -11,7 +11,8 @@
 # Set-up: .venv (CPython 3.11, pinned requirements.txt) -> termes_msgs built with CMake and
 # installed into the .venv prefix (its libraries land in .venv/lib, which the ROS wheels'
 # start-up hook already puts on LD_LIBRARY_PATH) -> termes_ros installed editable with pip
-# (commands on .venv/bin). Nothing needs sourcing afterwards.
+# (commands on .venv/bin) -> the local search compiled with mypyc (termes_ros/planning/native.py;
+# without a C compiler the plain Python runs, with a warning). Nothing needs sourcing afterwards.
 
 SHELL := /bin/bash
 .DEFAULT_GOAL := setup
@@ -37,11 +38,14 @@ MSG_FILES := $(sort $(wildcard msg_defs/msg/*.msg msg_defs/srv/*.srv))
 # Changes whenever a definition file is added or removed, so removals rebuild too.
 MSG_LIST := $(VENV)/.termes_msgs-files
 PKG_INPUTS := setup.py setup.cfg package.xml resource/termes_ros
+NATIVE := termes_ros/planning/_native
+NATIVE_SOURCES := $(addprefix termes_ros/planning/,markers.py search.py)
+NATIVE_LOG := $(VENV)/build/native.log
 CMAKE_GENERATOR := $(if $(shell command -v ninja),Ninja,Unix Makefiles)
 
 .PHONY: setup demo test lint colcon clean distclean FORCE
 
-setup: $(STAMP_VENV) $(STAMP_MSGS) $(STAMP_PKG) $(ENV_SCRIPT)
+setup: $(STAMP_VENV) $(STAMP_MSGS) $(STAMP_PKG) $(ENV_SCRIPT) $(NATIVE)/SOURCES
 
 # (Re)create .venv when missing, then install exactly the pinned requirements.
 $(STAMP_VENV): requirements.txt
@@ -93,6 +97,14 @@ $(STAMP_PKG): $(STAMP_VENV) $(PKG_INPUTS)
 	$(VPY) -m pip install --quiet --no-input --no-deps --no-build-isolation --use-pep517 -e .
 	@touch $@
 
+# The manifest is written last, so a failed build leaves none and the next make tries again;
+# the package never loads a build whose manifest does not match the sources.
+$(NATIVE)/SOURCES: $(STAMP_PKG) $(NATIVE_SOURCES)
+	@echo "compiling the local search with mypyc (log: $(NATIVE_LOG))"
+	@mkdir -p $(dir $(NATIVE_LOG))
+	@$(VPY) -c 'import sys; from termes_ros.planning.native import main; sys.exit(main())' \
+	  > $(NATIVE_LOG) 2>&1 || tail -n 1 $(NATIVE_LOG)
+
 # A real ROS graph on localhost; ROS_DOMAIN_ID from the environment, if set, picks its domain.
 demo: setup
 	$(VENV)/bin/termes team castle --robots 3 $(if $(ROS_DOMAIN_ID),--domain-id $(ROS_DOMAIN_ID))
@@ -111,7 +123,8 @@ colcon: $(STAMP_VENV) $(ENV_SCRIPT)
 FORCE:
 
 clean:
-	rm -rf build install log $(MSGS_BUILD) $(STAMP_MSGS) $(STAMP_PKG) $(MSG_LIST) *.egg-info
+	rm -rf build install log $(MSGS_BUILD) $(STAMP_MSGS) $(STAMP_PKG) $(MSG_LIST) *.egg-info \
+	  $(NATIVE) $(NATIVE_LOG)
 
 distclean: clean
 	rm -rf $(VENV)

@@ -108,7 +108,7 @@ def test_s2_parent_is_a_ramp_to_its_child():
 def test_s2_prime_caps_the_parent_over_a_low_child_with_tall_descendants():
     # child at height 0 while its own descendants change up to level 5: the parent must stay
     # within hi(child) + 1 = 1 in that wave (S2'), so it cannot rise to its target 4 before
-    child = NodePlan([0, 0, 0], [None, (0, -1, 1, 5), (0, -1, 1, 5)], 0, [])
+    child = NodePlan([0, 0, 0], (None, (0, -1, 1, 5), (0, -1, 1, 5)), 0, [])
     plan = solve_node(4, [(1, child)], 15)
     assert max(plan.m[:3]) <= 1 and plan.m[-1] == 4
 
@@ -123,7 +123,7 @@ def test_s3_root_stays_at_most_one():
 def test_delayed_child_waits_at_zero():
     # the two children pull the parent in opposite directions in wave 1, so one of them is
     # delayed by an even number of waves
-    tall = NodePlan([0, 0, 0], [None, (0, -1, 1, 5), (0, -1, 1, 5)], 0, [])
+    tall = NodePlan([0, 0, 0], (None, (0, -1, 1, 5), (0, -1, 1, 5)), 0, [])
     plan = solve_node(0, [(1, leaf(6)), (2, tall)], 15)
     delays = dict(plan.delays)
     assert sorted(delays.values())[0] == 0 and max(delays.values()) >= 2
@@ -205,7 +205,7 @@ def test_closed_form_dp_matches_enumeration_on_random_bounds():
         checked['solved'] += 1
         # the same bounds as a delayed child of other bounds: in place == merged
         d = 2 * int(rng.integers(0, 3))
-        kid = NodePlan([0] * (k + 1), [None] + list(zip(lo[1:], a[1:], b[1:], [0] * k)), 0, [])
+        kid = NodePlan([0] * (k + 1), (None, *zip(lo[1:], a[1:], b[1:], [0] * k)), 0, [])
         base = ([INF, int(rng.integers(0, cap + 1))], [-1, -1], [INF, INF], [-1, 0])
         merged = tuple(list(x) for x in base)
         _merge(merged, kid, d)

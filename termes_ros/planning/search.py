@@ -42,6 +42,8 @@ from termes_ros.planning.markers import NodePlan, TreeDP
 from termes_ros.planning.trees import RootedTree
 from termes_ros.planning.workspace import Workspace
 
+Log = list[tuple[int, NodePlan | None]]
+"""Plans replaced while scoring or applying a flip, oldest first: ``(node, its old plan)``."""
 ENTRIES = ('corner', 'border')
 MIN_CYCLE_FILTER = 4
 """Grid cycles have at least 4 edges, so a filter ``c`` below 4 would admit no edge at all."""
@@ -169,7 +171,7 @@ class TreeSearchState:
             children[p].append(y)
 
     def _apply(self, side: list[int], i: int, other: list[int],
-               top: int) -> tuple[int, list, list[int], list[int]]:
+               top: int) -> tuple[int, Log, list[int], list[int]]:
         """Flip the cycle of ``side`` and ``other`` (:meth:`tree_paths`, common top ``top``) at
         ``side[i]``: re-hang ``side[i]``'s subtree via ``side[0]`` onto ``other[0]`` (``top``
         when ``other`` is empty) and re-score. Returns the undo record (score change, plan
@@ -182,7 +184,7 @@ class TreeSearchState:
         return delta, log, path, old_parents
 
     def _rescore(self, side: list[int], i: int, other: list[int], top: int,
-                 shared: CycleScoring | None = None) -> tuple[int, list]:
+                 shared: CycleScoring | None = None) -> tuple[int, Log]:
         """Re-solve what the flip at ``side[i]`` changes, the tree already re-hung.
 
         The reversed path ``side[i], ..., side[0]``, then ``other`` and ``side[i + 1:]`` while
@@ -191,7 +193,7 @@ class TreeSearchState:
         work done for earlier candidates of the same cycle is reused.
         """
         memos = shared.runs if shared is not None else (None, None, None)
-        log: list = []
+        log: Log = []
         delta = self._run(side[i::-1], log, memos[0], False)[0]
         d_other, reach_other = self._run(other, log, memos[1], True)
         d_side, reach_side = self._run(side[i + 1:], log, memos[2], True)
@@ -201,7 +203,7 @@ class TreeSearchState:
         self.dp.score += delta
         return delta, log
 
-    def _run(self, nodes: list[int], log: list, memo: dict | None,
+    def _run(self, nodes: list[int], log: Log, memo: dict | None,
              stop: bool) -> tuple[int, bool]:
         """Re-solve ``nodes`` in order, each a parent of the one before.
 
@@ -246,7 +248,7 @@ class TreeSearchState:
             after += c
         return after, reached
 
-    def _climb(self, y: int, log: list, shared: CycleScoring | None,
+    def _climb(self, y: int, log: Log, shared: CycleScoring | None,
                scoring: bool = False) -> int:
         """Re-solve ``y`` and its ancestors while their demands change; the cost change.
 
@@ -287,14 +289,14 @@ class TreeSearchState:
                     log.append((last, plans[last]))
                     plans[last] = new
 
-    def _restore(self, delta: int, log: list) -> None:
+    def _restore(self, delta: int, log: Log) -> None:
         """Put back the plans and score a :meth:`_rescore` changed. O(its log)."""
         plans = self.plans
         for y, old in reversed(log):
             plans[y] = old
         self.dp.score -= delta
 
-    def _undo(self, record: tuple[int, list, list[int], list[int]]) -> None:
+    def _undo(self, record: tuple[int, Log, list[int], list[int]]) -> None:
         """Restore the plans, score and parents an :meth:`_apply` changed. O(its log)."""
         delta, log, path, old_parents = record
         self._restore(delta, log)

@@ -1,0 +1,66 @@
+"""The compiled local search: used only when it matches the sources, and equal to plain Python."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from termes_ros.planning import native
+
+# One search from each entry mode: the score after every flip and the final tree.
+SEARCH = """
+import json
+from termes_ros.cli.bench_trees import instances
+from termes_ros.planning.native import implementation
+from termes_ros.planning.search import local_search
+from termes_ros.planning.trees import build_tree
+from termes_ros.planning.workspace import Workspace
+out = {'implementation': implementation()}
+for p_empty, kind, entries in ((0.3, 'mst', 'corner'), (0.7, 'rbr', 'border')):
+    ws = Workspace(instances(1, p_empty, 4)[0])
+    result = local_search(ws, build_tree(ws, kind, seed=4), 300, seed=4, entries=entries)
+    out[entries] = [result.history, result.tree.parent]
+print(json.dumps(out))
+"""
+
+
+def run_search(pure: bool) -> dict:
+    env = dict(os.environ)
+    env.pop(native.PURE_ENV, None)
+    if pure:
+        env[native.PURE_ENV] = '1'
+    done = subprocess.run([sys.executable, '-c', SEARCH], env=env, capture_output=True,
+                          text=True, timeout=300, check=True)
+    return json.loads(done.stdout)
+
+
+def copy_sources(tmp_path):
+    for name in native.COMPILED:
+        shutil.copy(os.path.join(native.PACKAGE_DIR, name + '.py'), tmp_path)
+    (tmp_path / native.NATIVE_DIR).mkdir()
+    return tmp_path / native.NATIVE_DIR / native.MANIFEST
+
+
+def test_a_build_is_used_only_while_it_matches_the_sources(tmp_path):
+    manifest = copy_sources(tmp_path)
+    assert native.native_dir(str(tmp_path), {}) is None  # no manifest: nothing was built
+    manifest.write_text(native.source_digest(str(tmp_path)) + '\n')
+    built = str(tmp_path / native.NATIVE_DIR)
+    assert native.native_dir(str(tmp_path), {}) == built
+    assert native.native_dir(str(tmp_path), {native.PURE_ENV: '1'}) is None
+    with open(tmp_path / 'markers.py', 'a') as source:
+        source.write('\n# edited after the build\n')
+    assert native.native_dir(str(tmp_path), {}) is None  # stale: the plain module runs
+
+
+@pytest.mark.skipif(native.native_dir() is None,
+                    reason='no compiled build of the current sources (make builds one)')
+def test_compiled_search_follows_the_plain_python_trajectory():
+    compiled, plain = run_search(pure=False), run_search(pure=True)
+    assert compiled.pop('implementation') == 'mypyc'
+    assert plain.pop('implementation') == 'pure Python'
+    assert compiled == plain
+    assert all(len(history) == 301 for history, _ in compiled.values())
