@@ -5,16 +5,25 @@ Runs ``--flips`` flips of local search from every seed tree (RBR, MST, RMST) on 
 prints flips per second of CPU time (the figure the one-core target is about) and of wall time
 per emptiness and seed tree, beside the target of 1000 flips per second. Every searched tree's
 plan is checked by the simulator. The searches are the ones ``termes bench table1`` runs (same
-instances, seeds and flips), so the two benches' scores agree.
+instances, seeds and flips), so the two benches' scores agree. The header names the
+implementation that ran (the mypyc build or plain Python, :mod:`termes_ros.planning.native`);
+``--compare-pure`` times the same searches in plain Python too and prints the ratio of the two
+speeds measured in this one run.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
 import time
+from typing import Callable
 
 from termes_ros.cli.bench_trees import (add_instance_arguments, check_plan, EMPTY, instances,
                                         positive_int, SEED_TREES)
+from termes_ros.planning import native
 from termes_ros.planning.planner import plan_on_tree
 from termes_ros.planning.search import local_search
 from termes_ros.planning.trees import build_tree
@@ -22,35 +31,80 @@ from termes_ros.planning.workspace import Workspace
 
 TARGET = 1000
 """Flips per second on one core that the full Table 1 needs to finish within an hour."""
+COLUMNS = ('p_empty', 'tree', 'flips', 'cpu', 'wall', 'mean_best')
+PURE_CHILD = (
+    'import json, sys\n'
+    'from termes_ros.cli.bench_search import speeds\n'
+    'print(json.dumps(speeds(*map(int, sys.argv[1:]))))\n'
+)
+"""The same searches in a child process that runs the plain Python modules."""
 
 
-def run(args: argparse.Namespace) -> int:
-    """Search, validate and print the speeds."""
-    print(f'{args.instances} instances, {args.flips} flips per search, seed {args.seed}')
-    print(f'{"%empty":>6} {"tree":>5} {"flips":>7} {"cpu s":>7} {"flips/s cpu":>11} '
-          f'{"flips/s wall":>12} {"mean best":>9}')
-    total_flips = total_cpu = 0.0
+def speeds(count: int, flips: int, seed: int,
+           report: Callable[[dict], None] | None = None) -> list[dict]:
+    """Search ``flips`` flips from every seed tree on ``count`` instances of each emptiness;
+    one row per emptiness and tree (:data:`COLUMNS`; CPU and wall seconds), each passed to
+    ``report`` when done. Every searched plan is simulator-checked."""
+    rows = []
     for p_empty in EMPTY:
-        structures = instances(args.instances, p_empty, args.seed)
+        structures = instances(count, p_empty, seed)
         for kind in SEED_TREES:
-            flips = cpu = wall = 0.0
+            row = dict(p_empty=p_empty, tree=kind, flips=0, cpu=0.0, wall=0.0)
             best = []
             for index, structure in enumerate(structures):
                 ws = Workspace(structure)
-                tree = build_tree(ws, kind, seed=args.seed)
+                tree = build_tree(ws, kind, seed=seed)
                 start = time.process_time()
-                result = local_search(ws, tree, args.flips, seed=args.seed + index)
-                cpu += time.process_time() - start
-                wall += result.seconds
-                flips += result.flips
+                result = local_search(ws, tree, flips, seed=seed + index)
+                row['cpu'] += time.process_time() - start
+                row['wall'] += result.seconds
+                row['flips'] += result.flips
                 check_plan(plan_on_tree(ws, result.tree), f'{kind} plan (search)')
                 best.append(result.best_score)
-            total_flips += flips
-            total_cpu += cpu
-            print(f'{p_empty * 100:>5.0f}% {kind:>5} {flips:>7.0f} {cpu:>7.1f} '
-                  f'{flips / cpu:>11.0f} {flips / wall:>12.0f} {sum(best) / len(best):>9.1f}',
-                  flush=True)
-    print(f'all {total_flips / total_cpu:.0f} flips per CPU second (target {TARGET}); every '
+            row['mean_best'] = sum(best) / len(best)
+            rows.append(row)
+            if report is not None:
+                report(row)
+    return rows
+
+
+def pure_python_speeds(count: int, flips: int, seed: int) -> list[dict]:
+    """:func:`speeds` with ``TERMES_PURE_PYTHON=1``, in a child process."""
+    env = dict(os.environ, **{native.PURE_ENV: '1'})
+    child = subprocess.run([sys.executable, '-c', PURE_CHILD, str(count), str(flips), str(seed)],
+                           env=env, capture_output=True, text=True, check=True)
+    return json.loads(child.stdout)
+
+
+def print_row(row: dict) -> None:
+    print(f'{row["p_empty"] * 100:>5.0f}% {row["tree"]:>5} {row["flips"]:>7.0f} '
+          f'{row["cpu"]:>7.1f} {row["flips"] / row["cpu"]:>11.0f} '
+          f'{row["flips"] / row["wall"]:>12.0f} {row["mean_best"]:>9.1f}', flush=True)
+
+
+def overall(rows: list[dict]) -> float:
+    """Flips per CPU second over all rows."""
+    return sum(row['flips'] for row in rows) / sum(row['cpu'] for row in rows)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Search, validate and print the speeds (and the plain Python's, if asked)."""
+    print(f'{args.instances} instances, {args.flips} flips per search, seed {args.seed}, '
+          f'local search: {native.implementation()}')
+    print(f'{"%empty":>6} {"tree":>5} {"flips":>7} {"cpu s":>7} {"flips/s cpu":>11} '
+          f'{"flips/s wall":>12} {"mean best":>9}')
+    rows = speeds(args.instances, args.flips, args.seed, print_row)
+    if args.compare_pure:
+        pure = pure_python_speeds(args.instances, args.flips, args.seed)
+        print('the same searches in plain Python (TERMES_PURE_PYTHON=1):')
+        for row, plain in zip(rows, pure):
+            print_row(plain)
+            if plain['mean_best'] != row['mean_best']:
+                print(f'error: plain Python found other trees ({plain["tree"]})', file=sys.stderr)
+                return 1
+        print(f'speed-up over plain Python in this run: {overall(rows) / overall(pure):.2f}x '
+              f'({overall(pure):.0f} flips per CPU second plain)')
+    print(f'all {overall(rows):.0f} flips per CPU second (target {TARGET}); every '
           f'searched plan passed the simulator')
     return 0
 
@@ -61,4 +115,7 @@ def register(benches: argparse._SubParsersAction) -> None:
     add_instance_arguments(parser, 'instance and search seed (0)', count=2)
     parser.add_argument('--flips', type=positive_int, default=2000,
                         help='flips per search (default 2000)')
+    parser.add_argument('--compare-pure', action='store_true',
+                        help='also time the same searches in plain Python (TERMES_PURE_PYTHON=1) '
+                             'and print the speed-up of the compiled build')
     parser.set_defaults(func=run)
