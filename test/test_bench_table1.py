@@ -49,3 +49,12 @@ def test_bench_search_prints_one_speed_per_seed_tree_and_emptiness(capsys):
     assert [row[1] for row in rows] == ['rbr', 'mst', 'rmst'] * 2
     assert all(row[2] == '5' and float(row[4]) > 0 for row in rows)
     assert 'target 1000' in out[-1]
+
+
+def test_bench_search_compares_with_plain_python_in_the_same_run(capsys):
+    assert main(['bench', 'search', '--instances', '1', '--flips', '3', '--compare-pure']) == 0
+    out = capsys.readouterr().out.splitlines()
+    rows = [line.split() for line in out if line.strip().startswith(('30%', '70%'))]
+    # the compiled searches, then the plain ones: the same trees, so the same mean scores
+    assert len(rows) == 12 and [r[-1] for r in rows[:6]] == [r[-1] for r in rows[6:]]
+    assert any(line.startswith('speed-up over plain Python in this run: ') for line in out)
