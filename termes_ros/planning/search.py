@@ -30,12 +30,14 @@ is already such a forest (its root is the ground, e.g. ``rays``) is searched the
 from __future__ import annotations
 
 import argparse
+from contextlib import contextmanager
 from dataclasses import dataclass, field
+import gc
 import math
 import random
 import sys
 import time
-from typing import Callable, TextIO
+from typing import Callable, Iterator, TextIO
 
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.markers import NodePlan, TreeDP
@@ -363,6 +365,23 @@ class TreeSearchState:
                 stack.append(c)
 
 
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Pause Python's cyclic garbage collector, restarting it after if it ran.
+
+    The search makes no reference cycles (plans only refer down the tree), so reference
+    counting frees all it drops; the collector's passes over the memoised plans were a quarter
+    of the search's time, and slowed as the memo grew.
+    """
+    running = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if running:
+            gc.enable()
+
+
 def local_search(ws: Workspace, tree: RootedTree, max_flips: int, cycle_filter: int | None = None,
                  seed: int = 0, entries: str = 'corner', return_best: bool = True,
                  max_iterations: int | None = None,
@@ -373,6 +392,7 @@ def local_search(ws: Workspace, tree: RootedTree, max_flips: int, cycle_filter: 
     search stuck where no move is accepted still ends. ``progress(flips, score, best)`` is called
     after every flip. Cost per iteration: the cycle's candidates scored together
     (:meth:`TreeSearchState.cycle_moves`), then one flip of O(cycle length + climb) node solves.
+    The garbage collector pauses meanwhile (:func:`_collector_paused`).
     """
     if max_flips < 0:
         raise TermesInputError(f'the number of flips must be non-negative, got {max_flips}')
@@ -389,37 +409,38 @@ def local_search(ws: Workspace, tree: RootedTree, max_flips: int, cycle_filter: 
     flips = iterations = 0
     limit = 50 * max_flips + 1000 if max_iterations is None else max_iterations
     edges, in_tree = state.edges, state.in_tree
-    while flips < max_flips and iterations < limit:
-        iterations += 1
-        u, v = edges[rng.randrange(len(edges))]
-        if (u, v) in in_tree:
-            continue
-        a, b = state.tree_paths(u, v)
-        if cycle_filter is not None and len(a) + len(b) >= cycle_filter:
-            continue
-        moves = state.cycle_moves(u, v, a, b)
-        improved = [i for i, move in enumerate(moves) if move[3] < 0]
-        equal = [i for i, move in enumerate(moves) if move[3] == 0]
-        if improved:
-            pick = rng.choice(improved)
-        elif equal:
-            oldest = min(last_used.get(moves[i][2], -1) for i in equal)
-            pick = rng.choice([i for i in equal if last_used.get(moves[i][2], -1) == oldest])
-        elif rng.random() < 0.5 * math.exp(-flips / 1000):
-            pick = rng.randrange(len(moves))
-        else:
-            continue
-        path, hang, key, _ = moves[pick]
-        state.flip(path, hang)
-        score = state.score
-        last_used[(min(u, v), max(u, v))] = last_used[key] = flips
-        flips += 1
-        history.append(score)
-        if score < best:
-            best = score
-            best_parent = list(state.parent)
-        if progress is not None:
-            progress(flips, score, best)
+    with _collector_paused():
+        while flips < max_flips and iterations < limit:
+            iterations += 1
+            u, v = edges[rng.randrange(len(edges))]
+            if (u, v) in in_tree:
+                continue
+            a, b = state.tree_paths(u, v)
+            if cycle_filter is not None and len(a) + len(b) >= cycle_filter:
+                continue
+            moves = state.cycle_moves(u, v, a, b)
+            improved = [i for i, move in enumerate(moves) if move[3] < 0]
+            equal = [i for i, move in enumerate(moves) if move[3] == 0]
+            if improved:
+                pick = rng.choice(improved)
+            elif equal:
+                oldest = min(last_used.get(moves[i][2], -1) for i in equal)
+                pick = rng.choice([i for i in equal if last_used.get(moves[i][2], -1) == oldest])
+            elif rng.random() < 0.5 * math.exp(-flips / 1000):
+                pick = rng.randrange(len(moves))
+            else:
+                continue
+            path, hang, key, _ = moves[pick]
+            state.flip(path, hang)
+            score = state.score
+            last_used[(min(u, v), max(u, v))] = last_used[key] = flips
+            flips += 1
+            history.append(score)
+            if score < best:
+                best = score
+                best_parent = list(state.parent)
+            if progress is not None:
+                progress(flips, score, best)
     result_tree = RootedTree(best_parent, state.dp.root) if return_best else state.tree()
     return SearchResult(tree=result_tree, score=best if return_best else score,
                         initial_score=initial, best_score=best, final_score=score, flips=flips,
