@@ -32,10 +32,12 @@ Score (the seed's Compute-Tree-Score) = sum over nodes of sum |marker changes| =
 
 from __future__ import annotations
 
+from typing import Final
+
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.trees import RootedTree
 
-INF = 1 << 30
+INF: Final = 1 << 30
 
 Demand = tuple[int, int, int, int]
 """What a busy subtree demands of its parent in one wave: ``(L, A, B, top)``."""
@@ -265,7 +267,7 @@ def _node_plan(picks: list[int], kk: int, target: int, tops: list[int],
     return NodePlan(m, tuple(req), cost, delays)
 
 
-EXTRA_DELAYS = 2
+EXTRA_DELAYS: Final = 2
 
 
 def _place(bounds: Bounds, kid: NodePlan, first: bool,
@@ -336,7 +338,7 @@ def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodeP
     return _node_plan(picks, kk, target, bounds[3], delays)
 
 
-_NO_BOUNDS = ([INF], [-1], [INF])
+_NO_BOUNDS: Final = ([INF], [-1], [INF])
 """The bounds of a node without children (never mutated)."""
 
 
@@ -350,7 +352,7 @@ def ground_plan(kids: list[tuple[int, NodePlan]]) -> NodePlan:
     return NodePlan([0] * (waves + 1), (None,) * (waves + 1), 0, [(c, 0) for c, _ in kids])
 
 
-MEMO_LIMIT = 100_000
+MEMO_LIMIT: Final = 100_000
 """Memoised node solves kept by a TreeDP before it starts afresh (bounds memory)."""
 
 

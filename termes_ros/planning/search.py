@@ -37,7 +37,7 @@ import math
 import random
 import sys
 import time
-from typing import Callable, Iterator, TextIO
+from typing import Callable, Final, Iterator, TextIO
 
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.markers import NodePlan, TreeDP
@@ -47,7 +47,7 @@ from termes_ros.planning.workspace import Workspace
 Log = list[tuple[int, NodePlan | None]]
 """Plans replaced while scoring or applying a flip, oldest first: ``(node, its old plan)``."""
 ENTRIES = ('corner', 'border')
-MIN_CYCLE_FILTER = 4
+MIN_CYCLE_FILTER: Final = 4
 """Grid cycles have at least 4 edges, so a filter ``c`` below 4 would admit no edge at all."""
 
 
