@@ -399,6 +399,17 @@ def local_search(ws: Workspace, tree: RootedTree, max_flips: int, cycle_filter: 
     if cycle_filter is not None and cycle_filter < MIN_CYCLE_FILTER:
         raise TermesInputError(f'cycle filter must be at least {MIN_CYCLE_FILTER}, got '
                                f'{cycle_filter} (grid cycles have 4 edges or more)')
+    with _collector_paused():
+        return _search(ws, tree, max_flips, cycle_filter, seed, entries, return_best,
+                       50 * max_flips + 1000 if max_iterations is None else max_iterations,
+                       progress)
+
+
+def _search(ws: Workspace, tree: RootedTree, max_flips: int, cycle_filter: int | None,
+            seed: int, entries: str, return_best: bool, limit: int,
+            progress: Callable[[int, int, int], None] | None) -> SearchResult:
+    """:func:`local_search` after its checks; its state (the memo of plans) is freed on
+    return, before the garbage collector restarts and would scan it."""
     start = time.perf_counter()
     rng = random.Random(seed)
     state = TreeSearchState(ws, tree, entries)
@@ -407,40 +418,38 @@ def local_search(ws: Workspace, tree: RootedTree, max_flips: int, cycle_filter: 
     last_used: dict[tuple[int, int], int] = {}
     history = [score]
     flips = iterations = 0
-    limit = 50 * max_flips + 1000 if max_iterations is None else max_iterations
     edges, in_tree = state.edges, state.in_tree
-    with _collector_paused():
-        while flips < max_flips and iterations < limit:
-            iterations += 1
-            u, v = edges[rng.randrange(len(edges))]
-            if (u, v) in in_tree:
-                continue
-            a, b = state.tree_paths(u, v)
-            if cycle_filter is not None and len(a) + len(b) >= cycle_filter:
-                continue
-            moves = state.cycle_moves(u, v, a, b)
-            improved = [i for i, move in enumerate(moves) if move[3] < 0]
-            equal = [i for i, move in enumerate(moves) if move[3] == 0]
-            if improved:
-                pick = rng.choice(improved)
-            elif equal:
-                oldest = min(last_used.get(moves[i][2], -1) for i in equal)
-                pick = rng.choice([i for i in equal if last_used.get(moves[i][2], -1) == oldest])
-            elif rng.random() < 0.5 * math.exp(-flips / 1000):
-                pick = rng.randrange(len(moves))
-            else:
-                continue
-            path, hang, key, _ = moves[pick]
-            state.flip(path, hang)
-            score = state.score
-            last_used[(min(u, v), max(u, v))] = last_used[key] = flips
-            flips += 1
-            history.append(score)
-            if score < best:
-                best = score
-                best_parent = list(state.parent)
-            if progress is not None:
-                progress(flips, score, best)
+    while flips < max_flips and iterations < limit:
+        iterations += 1
+        u, v = edges[rng.randrange(len(edges))]
+        if (u, v) in in_tree:
+            continue
+        a, b = state.tree_paths(u, v)
+        if cycle_filter is not None and len(a) + len(b) >= cycle_filter:
+            continue
+        moves = state.cycle_moves(u, v, a, b)
+        improved = [i for i, move in enumerate(moves) if move[3] < 0]
+        equal = [i for i, move in enumerate(moves) if move[3] == 0]
+        if improved:
+            pick = rng.choice(improved)
+        elif equal:
+            oldest = min(last_used.get(moves[i][2], -1) for i in equal)
+            pick = rng.choice([i for i in equal if last_used.get(moves[i][2], -1) == oldest])
+        elif rng.random() < 0.5 * math.exp(-flips / 1000):
+            pick = rng.randrange(len(moves))
+        else:
+            continue
+        path, hang, key, _ = moves[pick]
+        state.flip(path, hang)
+        score = state.score
+        last_used[(min(u, v), max(u, v))] = last_used[key] = flips
+        flips += 1
+        history.append(score)
+        if score < best:
+            best = score
+            best_parent = list(state.parent)
+        if progress is not None:
+            progress(flips, score, best)
     result_tree = RootedTree(best_parent, state.dp.root) if return_best else state.tree()
     return SearchResult(tree=result_tree, score=best if return_best else score,
                         initial_score=initial, best_score=best, final_score=score, flips=flips,
