@@ -45,6 +45,8 @@ Demands = tuple[Demand | None, ...]
 """A plan's demands per wave of its local clock (index 0 unused; None: idle)."""
 Bounds = tuple[list[int], ...]
 """Per-wave least L, greatest A, least B (and greatest top) of merged demands."""
+Prefix = tuple[list[tuple[int, int, int, int]], list[int]]
+"""The DP's state ``(c, x, s1, s2)`` after every wave of some bounds, and its picks."""
 
 
 class NodePlan:
@@ -129,7 +131,7 @@ def _merge(bounds: Bounds, kid: NodePlan, d: int) -> None:
 
 def _markers_dp(bounds: Bounds, target: int, cap: int,
                 kid: NodePlan | None = None, d: int = 0, picks: list[int] | None = None,
-                prefix: tuple[list, list] | None = None) -> tuple[float, int] | None:
+                prefix: Prefix | None = None) -> tuple[float, int] | None:
     """Cheapest markers ``m[0..K']`` under ``bounds`` (with ``kid`` merged at delay ``d``).
 
     ``K' in {K, K+1, K+2}`` for the ``K`` waves of the merged bounds. The markers rise in odd
@@ -160,7 +162,7 @@ def _markers_dp(bounds: Bounds, target: int, cap: int,
         if kd > k:
             k = kd
     c = x = s1 = s2 = 0
-    states = None
+    states: list[tuple[int, int, int, int]] | None = None
     first = 1
     if kid is None:
         if prefix is not None:
@@ -282,7 +284,7 @@ def _place(bounds: Bounds, kid: NodePlan, first: bool,
     """
     d = 0
     trial: list[int] = []
-    prefix: tuple[list, list] | None = None
+    prefix: Prefix | None = None
     while (solved := _markers_dp(bounds, target, cap, kid, d, trial, prefix)) is None:
         d += 2
         trial = []

@@ -40,12 +40,19 @@ import time
 from typing import Callable, Final, Iterator, TextIO
 
 from termes_ros.planning.errors import TermesInputError
-from termes_ros.planning.markers import NodePlan, TreeDP
+from termes_ros.planning.markers import Demands, NodePlan, TreeDP
 from termes_ros.planning.trees import RootedTree
 from termes_ros.planning.workspace import Workspace
 
 Log = list[tuple[int, NodePlan | None]]
 """Plans replaced while scoring or applying a flip, oldest first: ``(node, its old plan)``."""
+RunHit = tuple[NodePlan | None, int, int, NodePlan | None, bool]
+"""What a node of an earlier run ended as (:meth:`TreeSearchState._run`)."""
+RunMemo = dict[int, RunHit]
+Move = tuple[list[int], int, tuple[int, int], int]
+"""A scored flip: ``(path, hang, removed edge, score change)``."""
+Record = tuple[int, Log, list[int], list[int]]
+"""What undoes an applied flip: ``(score change, log, path, old parents of the path)``."""
 ENTRIES = ('corner', 'border')
 MIN_CYCLE_FILTER: Final = 4
 """Grid cycles have at least 4 edges, so a filter ``c`` below 4 would admit no edge at all."""
@@ -100,8 +107,8 @@ class CycleScoring:
 
     def __init__(self, top: int) -> None:
         self.top = top
-        self.above: dict[int, tuple] = {}
-        self.runs: tuple[dict, dict, dict] = ({}, {}, {})
+        self.above: dict[int, tuple[Demands | None, int]] = {}
+        self.runs: tuple[RunMemo, RunMemo, RunMemo] = ({}, {}, {})
 
 
 class TreeSearchState:
@@ -114,19 +121,19 @@ class TreeSearchState:
         if entries not in ENTRIES:
             raise TermesInputError(f'entries must be one of {", ".join(ENTRIES)}, got {entries!r}')
         parent, root = list(tree.parent), tree.root
-        self.edges = list(ws.edges)
+        self.edges: list[tuple[int, int]] = list(ws.edges)
         if entries == 'border' and len(parent) == ws.n:
             parent.append(-1)
             parent[root] = ws.n
             root = ws.n
         if root == ws.n:
             self.edges += [(b, ws.n) for b in ws.border_ids()]
-        self.n_grid = ws.n
+        self.n_grid: int = ws.n
         self.dp = TreeDP(ws.target_flat, parent, root)
         self.parent = self.dp.parent
         self.children = self.dp.children
         self.plans = self.dp.plans
-        self.depth = list(RootedTree(parent, root).depth)
+        self.depth: list[int] = list(RootedTree(parent, root).depth)
         self.in_tree = {(min(v, p), max(v, p)) for v, p in enumerate(parent) if p >= 0}
 
     @property
@@ -173,7 +180,7 @@ class TreeSearchState:
             children[p].append(y)
 
     def _apply(self, side: list[int], i: int, other: list[int],
-               top: int) -> tuple[int, Log, list[int], list[int]]:
+               top: int) -> Record:
         """Flip the cycle of ``side`` and ``other`` (:meth:`tree_paths`, common top ``top``) at
         ``side[i]``: re-hang ``side[i]``'s subtree via ``side[0]`` onto ``other[0]`` (``top``
         when ``other`` is empty) and re-score. Returns the undo record (score change, plan
@@ -194,7 +201,7 @@ class TreeSearchState:
         applied to the score) and the log of replaced plans. With ``shared`` (scoring only)
         work done for earlier candidates of the same cycle is reused.
         """
-        memos = shared.runs if shared is not None else (None, None, None)
+        memos: tuple[RunMemo | None, ...] = shared.runs if shared is not None else (None,) * 3
         log: Log = []
         delta = self._run(side[i::-1], log, memos[0], False)[0]
         d_other, reach_other = self._run(other, log, memos[1], True)
@@ -205,7 +212,7 @@ class TreeSearchState:
         self.dp.score += delta
         return delta, log
 
-    def _run(self, nodes: list[int], log: Log, memo: dict | None,
+    def _run(self, nodes: list[int], log: Log, memo: RunMemo | None,
              stop: bool) -> tuple[int, bool]:
         """Re-solve ``nodes`` in order, each a parent of the one before.
 
@@ -220,8 +227,8 @@ class TreeSearchState:
         if not nodes:
             return 0, True
         plans, dp = self.plans, self.dp
-        done = []
-        hit = None
+        done: list[tuple[int, NodePlan | None, int]] = []
+        hit: RunHit | None = None
         reached = True
         for y in nodes:
             old = plans[y]
@@ -298,7 +305,7 @@ class TreeSearchState:
             plans[y] = old
         self.dp.score -= delta
 
-    def _undo(self, record: tuple[int, Log, list[int], list[int]]) -> None:
+    def _undo(self, record: Record) -> None:
         """Restore the plans, score and parents an :meth:`_apply` changed. O(its log)."""
         delta, log, path, old_parents = record
         self._restore(delta, log)
@@ -315,7 +322,7 @@ class TreeSearchState:
         return record[0]
 
     def cycle_moves(self, u: int, v: int, a: list[int],
-                    b: list[int]) -> list[tuple[list[int], int, tuple[int, int], int]]:
+                    b: list[int]) -> list[Move]:
         """Every flip adding the non-tree edge ``(u, v)``, scored: ``(path, hang, removed
         edge, score change)`` for each tree edge of the cycle, side ``a`` first.
 
@@ -328,11 +335,11 @@ class TreeSearchState:
         parent = self.parent
         top = self._top(a, b)
         shared = CycleScoring(top)
-        moves = []
+        moves: list[Move] = []
         for side, other in ((a, b), (b, a)):
             shared.runs = ({}, {}, {})
             hang = other[0] if other else top
-            old_parents = []
+            old_parents: list[int] = []
             for i, x in enumerate(side):
                 old_parents.append(parent[x])
                 self._reparent([x], [side[i - 1] if i else hang])
