@@ -187,10 +187,11 @@ class HostileFleet(RuleBasedStateMachine):
 
     @rule(seconds=st.floats(0.1, 2 * LEASE))
     def time_passes(self, seconds: float) -> None:
-        """Time passes; live robots keep their leases, dead ones lose them."""
+        """Time passes; live robots keep their leases, dead ones lose them (a lease lapses once
+        more than its time has passed since it was renewed)."""
         self.now += seconds
         for rid, client in self.clients.items():
-            if seconds < LEASE:
+            if seconds <= LEASE:
                 assert self.coord.heartbeat(rid, client.session).accepted
         for rid in self.coord.expire_leases(lambda: self.world.heights.tolist()):
             self.clients.pop(rid, None)
