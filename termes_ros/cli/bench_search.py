@@ -113,8 +113,8 @@ def register(benches: argparse._SubParsersAction) -> None:
     """Add ``termes bench search``."""
     parser = benches.add_parser('search', help='local-search speed (flips per second)')
     add_instance_arguments(parser, 'instance and search seed (0)', count=2)
-    parser.add_argument('--flips', type=positive_int, default=2000,
-                        help='flips per search (default 2000)')
+    parser.add_argument('--flips', type=positive_int, default=10000,
+                        help='flips per search (default 10000, as in Table 1)')
     parser.add_argument('--compare-pure', action='store_true',
                         help='also time the same searches in plain Python (TERMES_PURE_PYTHON=1) '
                              'and print the speed-up of the compiled build')
