@@ -341,7 +341,7 @@ def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodeP
 
 
 _NO_BOUNDS: Final = ([INF], [-1], [INF])
-"""The bounds of a node without children (never mutated)."""
+"""Bounds before any child is merged, for a node's only child (never mutated)."""
 
 
 def ground_plan(kids: list[tuple[int, NodePlan]]) -> NodePlan:

@@ -49,6 +49,7 @@ Log = list[tuple[int, NodePlan | None]]
 RunHit = tuple[NodePlan | None, int, int, NodePlan | None, bool]
 """What a node of an earlier run ended as (:meth:`TreeSearchState._run`)."""
 RunMemo = dict[int, RunHit]
+"""Per node, its :data:`RunHit` in the runs of earlier candidates of the same cycle."""
 Move = tuple[list[int], int, tuple[int, int], int]
 """A scored flip: ``(path, hang, removed edge, score change)``."""
 Record = tuple[int, Log, list[int], list[int]]
