@@ -38,7 +38,7 @@ def run_search(pure: bool) -> dict:
 
 
 def copy_sources(tmp_path):
-    for name in native.COMPILED:
+    for name in native.COMPILED + native.COMPILED_AGAINST:
         shutil.copy(os.path.join(native.PACKAGE_DIR, name + '.py'), tmp_path)
     (tmp_path / native.NATIVE_DIR).mkdir()
     return tmp_path / native.NATIVE_DIR / native.MANIFEST
@@ -51,9 +51,11 @@ def test_a_build_is_used_only_while_it_matches_the_sources(tmp_path):
     built = str(tmp_path / native.NATIVE_DIR)
     assert native.native_dir(str(tmp_path), {}) == built
     assert native.native_dir(str(tmp_path), {native.PURE_ENV: '1'}) is None
-    with open(tmp_path / 'markers.py', 'a') as source:
-        source.write('\n# edited after the build\n')
-    assert native.native_dir(str(tmp_path), {}) is None  # stale: the plain module runs
+    for edited in ('markers.py', 'trees.py'):  # a compiled module, one it was built against
+        manifest.write_text(native.source_digest(str(tmp_path)) + '\n')
+        with open(tmp_path / edited, 'a') as source:
+            source.write('\n# edited after the build\n')
+        assert native.native_dir(str(tmp_path), {}) is None  # stale: the plain modules run
 
 
 @pytest.mark.skipif(native.native_dir() is None,

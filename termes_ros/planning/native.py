@@ -12,6 +12,7 @@ they only run faster. Installs without the build (colcon, a wheel) run the plain
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 import hashlib
 import os
 import shutil
@@ -21,6 +22,8 @@ from types import ModuleType
 
 COMPILED = ('markers', 'search')
 """The modules of this package that are compiled."""
+COMPILED_AGAINST = ('errors', 'trees', 'workspace')
+"""The modules whose types the compiled ones were built against (their edits stale a build)."""
 NATIVE_DIR = '_native'
 MANIFEST = 'SOURCES'
 PURE_ENV = 'TERMES_PURE_PYTHON'
@@ -28,17 +31,17 @@ PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
 
 
 def source_digest(package_dir: str = PACKAGE_DIR) -> str:
-    """SHA-256 of the compiled modules' sources and the interpreter's tag (a build is only
-    good for the sources and the CPython version it was made from)."""
+    """SHA-256 of the sources a build is made from and the interpreter's tag (a build is only
+    good for those sources and that CPython version)."""
     digest = hashlib.sha256(sys.implementation.cache_tag.encode())
-    for name in COMPILED:
+    for name in COMPILED + COMPILED_AGAINST:
         with open(os.path.join(package_dir, name + '.py'), 'rb') as source:
             digest.update(name.encode() + b'\0' + source.read())
     return digest.hexdigest()
 
 
 def native_dir(package_dir: str = PACKAGE_DIR,
-               environ: os._Environ | dict[str, str] = os.environ) -> str | None:
+               environ: Mapping[str, str] = os.environ) -> str | None:
     """The directory of a compiled build of the current sources, or None: none built, the
     build is stale, or ``TERMES_PURE_PYTHON=1``."""
     if environ.get(PURE_ENV, '') == '1':
