@@ -98,8 +98,8 @@ $(STAMP_PKG): $(STAMP_VENV) $(PKG_INPUTS)
 	$(VPY) -m pip install --quiet --no-input --no-deps --no-build-isolation --use-pep517 -e .
 	@touch $@
 
-# The manifest is written last, so a failed build leaves none and the next make tries again;
-# the package never loads a build whose manifest does not match the sources.
+# The manifest is written last: a failed build leaves the old one (older than the sources, so
+# the next make tries again); the package never loads a build whose manifest does not match.
 $(NATIVE)/SOURCES: $(STAMP_PKG) $(NATIVE_SOURCES)
 	@echo "compiling the local search with mypyc (log: $(NATIVE_LOG))"
 	@mkdir -p $(dir $(NATIVE_LOG))

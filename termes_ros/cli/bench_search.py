@@ -31,7 +31,6 @@ from termes_ros.planning.workspace import Workspace
 
 TARGET = 1000
 """Flips per second on one core that the full Table 1 needs to finish within an hour."""
-COLUMNS = ('p_empty', 'tree', 'flips', 'cpu', 'wall', 'mean_best')
 PURE_CHILD = (
     'import json, sys\n'
     'from termes_ros.cli.bench_search import speeds\n'
@@ -43,8 +42,9 @@ PURE_CHILD = (
 def speeds(count: int, flips: int, seed: int,
            report: Callable[[dict], None] | None = None) -> list[dict]:
     """Search ``flips`` flips from every seed tree on ``count`` instances of each emptiness;
-    one row per emptiness and tree (:data:`COLUMNS`; CPU and wall seconds), each passed to
-    ``report`` when done. Every searched plan is simulator-checked."""
+    one row per emptiness and tree (``p_empty``, ``tree``, ``flips``, ``cpu`` and ``wall``
+    seconds, ``mean_best``), each passed to ``report`` when done. Every searched plan is
+    simulator-checked."""
     rows = []
     for p_empty in EMPTY:
         structures = instances(count, p_empty, seed)
