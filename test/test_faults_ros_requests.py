@@ -15,7 +15,7 @@ from typing import Callable
 
 import pytest
 import rclpy
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from termes_msgs.msg import Plan as PlanMsg, PlanProgress
 from termes_msgs.srv import ClaimStep, RegisterRobot, ReportStep, WorldAction
@@ -68,10 +68,15 @@ def wait_for(condition: Callable[[], bool], seconds: float = 15.0) -> None:
 
 @pytest.fixture
 def graph(ros_env):
-    """Coordinator and world nodes (no planner) and an operator, spinning in a thread."""
+    """Coordinator and world nodes (no planner) and an operator, spinning in a thread.
+
+    One SingleThreadedExecutor, as the nodes run in production (the coordinator relies on it).
+    Jazzy's MultiThreadedExecutor also busy-loops while a task waits for a free worker (fixed
+    later upstream, ros2/rclpy#1547), which starved the nodes here for seconds at a time.
+    """
     context = rclpy.Context()
     rclpy.init(context=context)
-    executor = MultiThreadedExecutor(num_threads=2, context=context)
+    executor = SingleThreadedExecutor(context=context)
     nodes = [CoordinatorNode(context=context), WorldNode(context=context), Operator(context)]
     for node in nodes:
         executor.add_node(node)
