@@ -10,7 +10,7 @@ import sys
 from typing import Any, Callable, Optional
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, Executor, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import ParameterDescriptor
@@ -63,9 +63,10 @@ def declare(node: Node, name: str, default: Any, description: str,
     return node.get_parameter(name).value
 
 
-def run(make_node: Callable[[], Node], args: Optional[list[str]] = None,
-        make_executor: Callable[[], Executor] = SingleThreadedExecutor) -> int:
-    """Create the node and spin it until shutdown (the Jazzy idiom); returns an exit code.
+def run(make_node: Callable[[], Node], args: Optional[list[str]] = None) -> int:
+    """Create the node and spin it on a SingleThreadedExecutor until shutdown (the Jazzy idiom);
+    returns an exit code. Every node is written for one thread: Jazzy's MultiThreadedExecutor
+    also busy-loops while a task waits for a free worker (ros2/rclpy#1547).
 
     Bad input (TermesInputError while building the node) is logged as one line, exit code 2.
     """
@@ -73,7 +74,7 @@ def run(make_node: Callable[[], Node], args: Optional[list[str]] = None,
     node = None
     try:
         node = make_node()
-        executor = make_executor()
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except TermesInputError as exc:
