@@ -223,7 +223,10 @@ def test_any_mutation_gives_a_verdict_or_a_one_line_error(plan_dict: dict,
         if isinstance(parent, dict) and data.draw(st.booleans()):
             del parent[path[-1]]
         else:
-            parent[path[-1]] = data.draw(ANY_VALUES)
+            # A copy: sampled_from hands out the same list objects every time, so a later edit
+            # inside this value could write it into itself (a cyclic document) or change
+            # ANY_VALUES for the examples after this one.
+            parent[path[-1]] = copy.deepcopy(data.draw(ANY_VALUES))
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / 'plan.json'
         path.write_text(json.dumps(corrupted))
