@@ -20,7 +20,8 @@ function keeps a closed form, so it runs in O(K) for K waves, not O(K * Hmax)
 
 Per node: child placement is greedy (longest child plan first; the first at delay 0, each next
 one at the cheapest for the parent of the first ``EXTRA_DELAYS + 1`` even delays that keep the
-parent feasible); every trial is one O(K) DP pass that reads the child in place. Trying more
+parent feasible); every trial is one DP pass that reads the child in place and ends where it
+meets the pass over the other children's bounds (at most O(K)). Trying more
 delays, or every combination of delays jointly, did not lower the scores on the Table 1
 instances. A node's plan depends only on its target and its
 children's plans, so the local search re-solves one changed subtree and its ancestors
@@ -81,7 +82,7 @@ def relay_plan(kid: NodePlan) -> NodePlan | None:
     nodes shares one plan, O(1) per node. Long chains of empty cells are common (padding,
     depth-first trees), so this is the local search's most frequent solve.
     """
-    if any(r is not None and r[1] > 0 for r in kid.req):
+    if max(kid.m) > 1:  # some wave's A = hi - 1 > 0 (the highest rise is a busy wave)
         return None
     req = tuple([None if r is None else (0, -1, 1 if r[3] >= 2 else INF, r[3]) for r in kid.req])
     return NodePlan(_zeros(len(req)), req, 0, [], relay=True)
@@ -131,7 +132,8 @@ def _merge(bounds: Bounds, kid: NodePlan, d: int) -> None:
 
 def _markers_dp(bounds: Bounds, target: int, cap: int,
                 kid: NodePlan | None = None, d: int = 0, picks: list[int] | None = None,
-                prefix: Prefix | None = None) -> tuple[float, int] | None:
+                prefix: Prefix | None = None,
+                record: list[tuple[int, int, int, int]] | None = None) -> tuple[float, int] | None:
     """Cheapest markers ``m[0..K']`` under ``bounds`` (with ``kid`` merged at delay ``d``).
 
     ``K' in {K, K+1, K+2}`` for the ``K`` waves of the merged bounds. The markers rise in odd
@@ -149,7 +151,12 @@ def _markers_dp(bounds: Bounds, target: int, cap: int,
 
     ``prefix``: ``(states, picks)`` of the bounds alone (``kid`` None, empty lists given),
     filled with the state ``(c, x, s1, s2)`` after every wave. Given with a ``kid``, the waves
-    up to ``d`` (which the delayed kid does not touch) are read from it: O(K - d).
+    up to ``d`` (which the delayed kid does not touch) are read from it; and once the state
+    after a wave past the kid's end equals the prefix's but for ``c``, every later wave does
+    too (only the bounds are left), so the rest is read from it as well
+    (:func:`_from_prefix`): a trial costs about the kid's length, not the bounds'.
+    ``record`` (a kid on empty bounds at delay 0) receives the states, which with the picks
+    are the prefix of the bounds that merging the kid there gives (:func:`_place`).
     """
     lo_b, a_b, b_b = bounds[0], bounds[1], bounds[2]
     nb = len(lo_b)
@@ -164,16 +171,23 @@ def _markers_dp(bounds: Bounds, target: int, cap: int,
     c = x = s1 = s2 = 0
     states: list[tuple[int, int, int, int]] | None = None
     first = 1
+    join = -1  # the last wave after which the trial may join the prefix (-1: it cannot)
     if kid is None:
         if prefix is not None:
             states = prefix[0]
             states.append((0, 0, 0, 0))
-    elif prefix is not None and d:
-        first = min(d, len(prefix[0]) - 1)
-        c, x, s1, s2 = prefix[0][first]
-        if picks is not None:
-            picks.extend(prefix[1][:first])
-        first += 1
+    elif record is not None:
+        states = record
+        states.append((0, 0, 0, 0))
+    elif prefix is not None:
+        if len(prefix[0]) == k + 3:
+            join = k
+        if d:
+            first = min(d, len(prefix[0]) - 1)
+            c, x, s1, s2 = prefix[0][first]
+            if picks is not None:
+                picks.extend(prefix[1][:first])
+            first += 1
     best_k, best = -1, INF
     for j in range(first, k + 3):
         if j < nb:
@@ -221,6 +235,10 @@ def _markers_dp(bounds: Bounds, target: int, cap: int,
             picks.append(pick)
         if states is not None:
             states.append((c, x, s1, s2))
+        elif kd < j <= join and picks is not None and prefix is not None:
+            st = prefix[0][j]
+            if x == st[1] and s1 == st[2] and s2 == st[3]:
+                return _from_prefix(prefix, j, c - st[0], k, target, picks)
         if j >= k and s1 <= target <= s2:
             f = c + target - x if target > x else c
             if f < best:
@@ -228,6 +246,25 @@ def _markers_dp(bounds: Bounds, target: int, cap: int,
     if best_k < 0:
         return INF, -1
     return 2 * best - target + best_k / (k + 3), best_k
+
+
+def _from_prefix(prefix: Prefix, j: int, shift: int, k: int, target: int,
+                 picks: list[int]) -> tuple[float, int]:
+    """The end of a :func:`_markers_dp` trial whose state after wave ``j`` is the prefix's but
+    for ``c``, which is ``shift`` more: the later picks are the prefix's, the candidate ends
+    after waves ``k .. k + 2`` its ends ``shift`` dearer."""
+    states = prefix[0]
+    picks.extend(prefix[1][j:])
+    best_k, best = -1, INF
+    for jj in (k, k + 1, k + 2):
+        c, x, s1, s2 = states[jj]
+        if s1 <= target <= s2:
+            f = c + target - x if target > x else c
+            if f < best:
+                best_k, best = jj, f
+    if best_k < 0:
+        return INF, -1
+    return 2 * (best + shift) - target + best_k / (k + 3), best_k
 
 
 def _node_plan(picks: list[int], kk: int, target: int, tops: list[int],
@@ -272,8 +309,8 @@ def _node_plan(picks: list[int], kk: int, target: int, tops: list[int],
 EXTRA_DELAYS: Final = 2
 
 
-def _place(bounds: Bounds, kid: NodePlan, first: bool,
-           target: int, cap: int, picks: list[int]) -> tuple[int, int]:
+def _place(bounds: Bounds, kid: NodePlan, first: bool, prefix: Prefix | None,
+           target: int, cap: int, picks: list[int]) -> tuple[int, int, Prefix | None]:
     """The delay of ``kid`` on its parent's clock; merges it into ``bounds`` there.
 
     The smallest even delay that keeps the parent feasible; for the second and later children
@@ -281,13 +318,21 @@ def _place(bounds: Bounds, kid: NodePlan, first: bool,
     first child alone never helps). Returns the delay and the parent's plan length for these
     bounds (-1: no markers reach the target), whose :func:`_markers_dp` picks fill ``picks``,
     so the last child's DP is the node's. TermesInputError when no delay is feasible.
+
+    ``prefix``: the :func:`_markers_dp` prefix of ``bounds`` if known (else computed when
+    needed). Returns also the prefix of the merged bounds when the first child fits at delay
+    0: its trial recorded it, which spares the next child a pass over the bounds.
     """
     d = 0
     trial: list[int] = []
-    prefix: Prefix | None = None
-    while (solved := _markers_dp(bounds, target, cap, kid, d, trial, prefix)) is None:
+    record: list[tuple[int, int, int, int]] | None = [] if first else None
+    if not first and prefix is None:
+        prefix = ([], [])
+        _markers_dp(bounds, target, cap, picks=prefix[1], prefix=prefix)
+    while (solved := _markers_dp(bounds, target, cap, kid, d, trial, prefix, record)) is None:
         d += 2
         trial = []
+        record = None
         if d > len(bounds[0]) + 1:
             raise TermesInputError('padding too small: no ramp reaches the entry cell')
         if prefix is None:
@@ -295,9 +340,6 @@ def _place(bounds: Bounds, kid: NodePlan, first: bool,
             _markers_dp(bounds, target, cap, picks=prefix[1], prefix=prefix)
     best_picks = trial
     if not first:
-        if prefix is None:
-            prefix = ([], [])
-            _markers_dp(bounds, target, cap, picks=prefix[1], prefix=prefix)
         for extra in range(d + 2, d + 2 * EXTRA_DELAYS + 1, 2):
             trial = []
             tried = _markers_dp(bounds, target, cap, kid, extra, trial, prefix)
@@ -305,7 +347,7 @@ def _place(bounds: Bounds, kid: NodePlan, first: bool,
                 d, solved, best_picks = extra, tried, trial
     _merge(bounds, kid, d)
     picks[:] = best_picks
-    return d, solved[1]
+    return d, solved[1], None if record is None else (record, best_picks)
 
 
 def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodePlan | None:
@@ -332,8 +374,9 @@ def solve_node(target: int, kids: list[tuple[int, NodePlan]], cap: int) -> NodeP
     bounds: Bounds = ([INF], [-1], [INF], [-1])
     picks = []
     delays = []
+    prefix: Prefix | None = None
     for i, (child, kid) in enumerate(kids):
-        d, kk = _place(bounds, kid, i == 0, target, cap, picks)
+        d, kk, prefix = _place(bounds, kid, i == 0, prefix, target, cap, picks)
         delays.append((child, d))
     if kk < 0:
         raise TermesInputError('padding too small: no ramp reaches the entry cell')
@@ -378,7 +421,7 @@ class TreeDP:
             if p >= 0:
                 self.children[p].append(v)
         self.plans: list[NodePlan | None] = [None] * len(parent)
-        self.memo: dict[tuple, tuple[NodePlan | None, list[Demands]]] = {}
+        self.memo: dict[tuple[int, ...], tuple[NodePlan | None, object]] = {}
         self.interned: dict[Demands, Demands] = {}
         self.score = 0
         for v in reversed(RootedTree(self.parent, root).preorder):
@@ -389,47 +432,72 @@ class TreeDP:
     def solve(self, v: int) -> NodePlan | None:
         """Plan of ``v`` from its children's current plans (not stored).
 
-        Memoised on ``(v, cap, children and the identity of their demands)``; demands are
+        Memoised on ``(target, cap, children and the identity of their demands)`` (a plan
+        depends on nothing else, so nodes of equal targets share entries); demands are
         interned, so equal demands are one object and a re-solve with unchanged inputs (an
         undone flip, a candidate whose subtree ends up as before) is a dictionary look-up. A
         memo entry holds its children's demands, so their ids cannot be reused while it lives.
         The most frequent solves skip the memo: an idle empty cell (None) and an empty cell
-        relaying a relay (O(1), see :func:`relay_plan`).
+        relaying a relay (O(1), see :func:`relay_plan`). The key is flat (no tuple per child)
+        and one child, the most common case, is handled without building lists.
         """
         plans = self.plans
         children = self.children[v]
-        if len(children) == 1 and self.target[v] == 0 and v != self.ground:
-            kid = plans[children[0]]
-            if kid is None:
-                return None
-            if kid.relay:
-                return kid
-        kids = [(c, kp) for c in children if (kp := plans[c]) is not None]
+        target = self.target[v]
         if v == self.ground:
-            return ground_plan(kids)
-        if self.target[v] == 0 and len(kids) <= 1:
-            if not kids:
+            return ground_plan([(c, kp) for c in children if (kp := plans[c]) is not None])
+        if len(children) == 1:
+            child = children[0]
+            kid = plans[child]
+            if kid is None:
+                if target == 0:
+                    return None
+                kids: list[tuple[int, NodePlan]] = []
+            elif target == 0 and kid.relay:
+                return kid
+            else:
+                kids = [(child, kid)]
+        elif not children:
+            if target == 0:
                 return None
-            if kids[0][1].relay:
-                return kids[0][1]
+            kids = []
+        else:
+            kids = []
+            for c in children:  # not a comprehension: few children, and it would be a call
+                kp = plans[c]
+                if kp is not None:
+                    kids.append((c, kp))
+            if target == 0 and len(kids) <= 1:
+                if not kids:
+                    return None
+                if kids[0][1].relay:
+                    return kids[0][1]
+            kids.sort()
         p = self.parent[v]
         cap = 1 if p < 0 or p == self.ground else self.cap
-        kids.sort()
-        key = (v, cap, *[(c, id(k.req)) for c, k in kids])
+        key: tuple[int, ...]
+        if len(kids) == 1:
+            key = (target, cap, kids[0][0], id(kids[0][1].req))
+        else:
+            flat = [target, cap]
+            for c, kp in kids:
+                flat += (c, id(kp.req))
+            key = tuple(flat)
         hit = self.memo.get(key)
         if hit is not None:
             return hit[0]
         plan = None
-        if len(kids) == 1 and self.target[v] == 0:
+        if len(kids) == 1 and target == 0:
             plan = relay_plan(kids[0][1])
         if plan is None:
-            plan = solve_node(self.target[v], kids, cap)
+            plan = solve_node(target, kids, cap)
         if plan is not None and (not kids or plan.req is not kids[0][1].req):
             plan.req = self._intern(plan.req)
         if len(self.memo) >= MEMO_LIMIT:
             self.memo.clear()
             self.interned.clear()
-        self.memo[key] = (plan, [k.req for _, k in kids])
+        # the children's demands, kept alive (one child: the tuple itself, no list)
+        self.memo[key] = (plan, kids[0][1].req if len(kids) == 1 else [k.req for _, k in kids])
         return plan
 
     def _intern(self, req: Demands) -> Demands:
