@@ -251,8 +251,8 @@ def _markers_dp(bounds: Bounds, target: int, cap: int,
 def _from_prefix(prefix: Prefix, j: int, shift: int, k: int, target: int,
                  picks: list[int]) -> tuple[float, int]:
     """The end of a :func:`_markers_dp` trial whose state after wave ``j`` is the prefix's but
-    for ``c``, which is ``shift`` more: the later picks are the prefix's, the candidate ends
-    after waves ``k .. k + 2`` its ends ``shift`` dearer."""
+    for ``c``, which is ``shift`` more: the later picks are the prefix's, and each way of
+    ending after wave ``k``, ``k + 1`` or ``k + 2`` costs ``shift`` more than the prefix's."""
     states = prefix[0]
     picks.extend(prefix[1][j:])
     best_k, best = -1, INF
