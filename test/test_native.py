@@ -2,6 +2,8 @@
 
 import json
 import os
+from pathlib import Path
+import re
 import shutil
 import subprocess
 import sys
@@ -35,6 +37,18 @@ def run_search(pure: bool) -> dict:
     done = subprocess.run([sys.executable, '-c', SEARCH], env=env, capture_output=True,
                           text=True, timeout=300, check=True)
     return json.loads(done.stdout)
+
+
+def test_make_rebuilds_on_every_source_the_digest_covers():
+    """The Makefile's prerequisites of a build are the modules :func:`native.source_digest`
+    reads (and native.py itself): one list edited without the other would leave make
+    thinking a build fresh that the package then refuses as stale, or the reverse."""
+    makefile = (Path(__file__).resolve().parents[1] / 'Makefile').read_text()
+    listed = re.search(r'NATIVE_SOURCES := \$\(addprefix termes_ros/planning/,([^)]*)\)',
+                       makefile.replace('\\\n', ' '))
+    assert listed, 'NATIVE_SOURCES not found in the Makefile'
+    expected = {name + '.py' for name in native.COMPILED + native.COMPILED_AGAINST + ('native',)}
+    assert set(listed.group(1).split()) == expected
 
 
 def copy_sources(tmp_path):
