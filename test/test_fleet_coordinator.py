@@ -10,10 +10,9 @@ from termes_ros.fleet.driver import perform_step
 from termes_ros.fleet.journal import Journal
 from termes_ros.fleet.status import ClaimStatus
 from termes_ros.fleet.world import World
-from termes_ros.planning.dag import dag_predecessors
 from termes_ros.planning.plan import plan_id
 from termes_ros.planning.planner import make_plan
-from termes_ros.planning.schedule import DAG, PAPER, paper_batches
+from termes_ros.planning.schedule import PAPER, paper_batches
 from termes_ros.planning.structure import load_structure
 
 CASTLE = make_plan(load_structure('castle'))
@@ -66,9 +65,8 @@ def _claim_for_idle(robots: dict[str, Robot], held: dict[str, int]) -> list[int]
     return claimed
 
 
-@pytest.mark.parametrize('rules', [PAPER, DAG])
-def test_one_robot_gets_the_plan_in_order(rules):
-    coord = _coordinator(rules=rules)
+def test_one_robot_gets_the_plan_in_order():
+    coord = _coordinator()
     robot = Robot(coord, 'r1')
     order = []
     while True:
@@ -95,22 +93,6 @@ def test_paper_rules_hand_out_only_the_current_batch():
         assert in_flight == {coord.progress().current_batch}
         rid = sorted(held)[0]
         assert robots[rid].report(held.pop(rid)).accepted
-
-
-def test_dag_rules_wait_for_predecessors():
-    preds = dag_predecessors(CASTLE)
-    coord = _coordinator(rules=DAG)
-    robots = {f'r{i}': Robot(coord, f'r{i}') for i in range(3)}
-    done: set[int] = set()
-    held = {}
-    while not coord.finished:
-        for sid in _claim_for_idle(robots, held):
-            assert set(preds[sid]) <= done
-        rid = max(held, key=lambda r: held[r])
-        sid = held.pop(rid)
-        assert robots[rid].report(sid).accepted
-        done.add(sid)
-    assert done == set(range(len(CASTLE.steps)))
 
 
 def test_claim_before_any_plan_says_so():

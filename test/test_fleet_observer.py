@@ -7,12 +7,16 @@ from termes_ros.planning.schedule import DAG, PAPER
 
 BATCH_OF = [0, 0, 1, 1]
 PREDS = [[], [], [0], [1, 2]]
+CELLS = [(0, 0), (0, 1), (0, 0), (0, 1)]
+BLOCK_OPS = [((0, 0), 0.8), ((0, 1), 1.0), ((0, 0), 1.9), ((0, 1), 2.8)]
 
 
-def _observer(rules, runs):
-    observer = RuleObserver(rules, 4, BATCH_OF, PREDS)
+def _observer(rules, runs, block_ops=BLOCK_OPS):
+    observer = RuleObserver(rules, 4, BATCH_OF, PREDS, CELLS)
     for sid, rid, start, end in runs:
         observer.record(Execution(sid, rid, start, end))
+    for cell, time in block_ops:
+        observer.record_block_operation(cell, time)
     return observer
 
 
@@ -32,10 +36,18 @@ def test_paper_flags_overlap_across_batches():
     assert len(violations) == 1 and 'steps 1 (batch 0) and 2 (batch 1)' in violations[0]
 
 
-def test_dag_flags_a_step_started_before_its_predecessor_ended():
-    runs = [(0, 'a', 0.0, 1.0), (1, 'b', 0.5, 1.2), (2, 'a', 1.1, 2.0), (3, 'b', 1.9, 3.0)]
-    violations = _observer(DAG, runs).rule_violations()
-    assert violations == ['step 3 started before its predecessor 2 ended']
+def test_dag_lets_steps_overlap_but_not_reorder_block_operations():
+    overlapping = [(0, 'a', 0.0, 1.0), (1, 'b', 0.5, 1.2), (2, 'a', 1.1, 2.0), (3, 'b', 1.5, 3.0)]
+    assert _observer(DAG, overlapping).rule_violations() == []
+    early = [((0, 0), 0.8), ((0, 1), 1.0), ((0, 0), 1.9), ((0, 1), 1.5)]
+    violations = _observer(DAG, overlapping, early).rule_violations()
+    assert violations == ['step 3 moved its block before its predecessor 2 did']
+
+
+def test_dag_flags_more_block_operations_on_a_cell_than_the_plan_has():
+    extra = BLOCK_OPS + [((0, 0), 3.5)]
+    violations = _observer(DAG, SERIAL, extra).rule_violations()
+    assert violations == ['cell [0, 0] saw 3 block operations, the plan has 2']
 
 
 def test_counts_flag_repeats_and_missing_steps():

@@ -13,7 +13,7 @@ from termes_ros.fleet.status import RobotMode
 from termes_ros.fleet.world import Outcome, World
 from termes_ros.planning.plan import Step
 from termes_ros.planning.planner import make_plan
-from termes_ros.planning.schedule import DAG, PAPER
+from termes_ros.planning.schedule import PAPER
 from termes_ros.planning.structure import load_structure
 
 CASTLE = make_plan(load_structure('castle'))
@@ -69,10 +69,9 @@ def test_driver_calls_move_the_block_once(op):
     assert actions[-1][0] == ('leave' if op == 'add' else 'drop')
 
 
-@pytest.mark.parametrize('rules', [PAPER, DAG])
-def test_a_team_of_agents_builds_in_process(rules):
+def test_a_paper_team_of_agents_builds_in_process():
     coord = Coordinator()
-    coord.load_plan(CASTLE, 3, rules)
+    coord.load_plan(CASTLE, 3, PAPER)
     world = _world()
     states = []
     agents = [Agent(LocalCoordinatorLink(coord, f'r{i}'),

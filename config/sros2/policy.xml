@@ -69,10 +69,12 @@
           <topics subscribe="ALLOW">
             <topic>/termes/plan</topic>
             <topic>/termes/world/state</topic>
+            <topic>/termes/action_counts</topic>
           </topics>
           <topics publish="ALLOW">
             <topic>/termes/progress</topic>
             <topic>/termes/batches</topic>
+            <topic>/termes/schedule</topic>
             <topic>/diagnostics</topic>
           </topics>
           <services reply="ALLOW">
@@ -147,6 +149,14 @@
           <topics publish="ALLOW">
             <topic>/robot1/state</topic>
           </topics>
+          <topics publish="ALLOW" subscribe="ALLOW">
+            <topic>/termes/action_counts</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/termes/schedule</topic>
+            <topic>/termes/plan</topic>
+            <topic>/termes/world/state</topic>
+          </topics>
           <services request="ALLOW">
             <service>/termes/coordinator/register</service>
             <service>/termes/coordinator/heartbeat</service>
@@ -180,6 +190,14 @@
           </services>
           <topics publish="ALLOW">
             <topic>/robot2/state</topic>
+          </topics>
+          <topics publish="ALLOW" subscribe="ALLOW">
+            <topic>/termes/action_counts</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/termes/schedule</topic>
+            <topic>/termes/plan</topic>
+            <topic>/termes/world/state</topic>
           </topics>
           <services request="ALLOW">
             <service>/termes/coordinator/register</service>
@@ -215,6 +233,14 @@
           <topics publish="ALLOW">
             <topic>/robot3/state</topic>
           </topics>
+          <topics publish="ALLOW" subscribe="ALLOW">
+            <topic>/termes/action_counts</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/termes/schedule</topic>
+            <topic>/termes/plan</topic>
+            <topic>/termes/world/state</topic>
+          </topics>
           <services request="ALLOW">
             <service>/termes/coordinator/register</service>
             <service>/termes/coordinator/heartbeat</service>
@@ -248,6 +274,14 @@
           </services>
           <topics publish="ALLOW">
             <topic>/robot4/state</topic>
+          </topics>
+          <topics publish="ALLOW" subscribe="ALLOW">
+            <topic>/termes/action_counts</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/termes/schedule</topic>
+            <topic>/termes/plan</topic>
+            <topic>/termes/world/state</topic>
           </topics>
           <services request="ALLOW">
             <service>/termes/coordinator/register</service>
@@ -316,6 +350,8 @@
           <topics subscribe="ALLOW">
             <topic>/termes/progress</topic>
             <topic>/termes/batches</topic>
+            <topic>/termes/schedule</topic>
+            <topic>/termes/action_counts</topic>
             <topic>/termes/world/state</topic>
             <topic>/termes/world/markers</topic>
             <topic>/diagnostics</topic>

@@ -15,6 +15,11 @@ string detail
 string plan_id
 # Synchronization rules in force: Plan.RULES_PAPER or Plan.RULES_DAG (RULES_NONE before a plan).
 uint8 rules
+# Whether robots have bodies (dag rules: one cell each, never two on a cell); false under the
+# paper rules, the paper's model, in which robots pass through each other.
+bool bodies
+# Schedule revisions cut so far (dag rules: /termes/schedule); 0 under paper rules.
+uint32 revisions
 # Batches are numbered from 0 in the paper schedule's order, as StepBatch.index.
 # Paper rules: the batch being executed; DAG rules: the lowest batch with unfinished steps
 # (0 when there are no batches). batches_total is how many there are.

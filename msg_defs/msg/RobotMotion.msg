@@ -5,6 +5,8 @@ uint8 KIND_MOVE=0
 uint8 KIND_LEAVE=1
 uint8 KIND_PICK_UP=2
 uint8 KIND_DROP=3
+# The world took the robot off (its lease lapsed); dst is off the grid.
+uint8 KIND_RETIRE=4
 
 string robot_id
 uint8 kind

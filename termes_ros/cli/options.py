@@ -120,10 +120,10 @@ def describe_options(options: PlannerOptions, hide: tuple[str, ...] = (), **show
 
 def add_rules_argument(parser: argparse.ArgumentParser,
                        detail: str = "paper: the paper's batches and barrier; dag: the "
-                                     'dependency DAG') -> None:
+                                     'dependency DAG', default: str = PAPER) -> None:
     """``--rules paper|dag``: the synchronization rules of a schedule or a team run;
     ``detail`` says what they mean there."""
-    parser.add_argument('--rules', choices=RULES, default=PAPER,
+    parser.add_argument('--rules', choices=RULES, default=default,
                         help=f'{detail} (default: %(default)s)')
 
 
@@ -139,7 +139,8 @@ def add_run_arguments(parser: argparse.ArgumentParser, domain_id: int = TeamOpti
     """``--rules --domain-id --timeout --log-dir``: how any team run (``termes team``,
     ``bench team``, ``bench faults``) is held, with the defaults given."""
     add_rules_argument(parser, "paper: the paper's model, robots pass through each other; dag: "
-                               'robots have bodies')
+                               'robots have bodies and run the collision-free schedule as an '
+                               'action dependency graph', TeamOptions.rules)
     parser.add_argument('--domain-id', type=int, default=env_domain(domain_id),
                         help=f'ROS_DOMAIN_ID of the team (default: $ROS_DOMAIN_ID, else '
                         f'{domain_id})')

@@ -20,7 +20,7 @@ from termes_ros.cli.options import add_run_arguments, add_team_planner_arguments
 from termes_ros.cli.progress import ProgressBar
 from termes_ros.cli.team_run import run_team, TeamOptions, TeamSummary
 from termes_ros.fleet.status import BuildState
-from termes_ros.planning.schedule import PAPER
+from termes_ros.planning.schedule import DAG, PAPER
 
 if TYPE_CHECKING:
     from termes_ros.fleet.coordinator import Progress
@@ -39,9 +39,10 @@ def build_progress() -> Callable[[Progress], None]:
             bar(p.state.replace('_', ' ') + (f': {p.detail}' if p.detail else ''), last=last)
             return
         eta = f'{p.eta_seconds:.1f}s' if p.eta_seconds >= 0 else '?'
-        bar(f'{p.percent_done:5.1f}% {p.steps_done}/{p.steps_total} steps, batch '
-            f'{p.current_batch} of 0..{max(p.batches_total - 1, 0)}, {p.robots_active} robots, '
-            f'ETA {eta}',
+        where = (f'schedule revision {p.revisions}' if p.rules == DAG else
+                 f'batch {p.current_batch} of 0..{max(p.batches_total - 1, 0)}')
+        bar(f'{p.percent_done:5.1f}% {p.steps_done}/{p.steps_total} steps, {where}, '
+            f'{p.robots_active} robots, ETA {eta}',
             p.steps_done, p.steps_total, last)
     return show
 
@@ -50,12 +51,15 @@ def format_summary(s: TeamSummary, png: Optional[str]) -> str:
     """The human-readable end-of-run report."""
     once = 'yes' if not s.count_problems else '; '.join(s.count_problems[:3])
     rate = f', {s.steps_per_second:.1f} steps/s' if s.build_seconds > 0 else ''
-    ghosts = ' (robots pass through each other, as in the paper)' if s.rules == PAPER else ''
+    ghosts = (' (robots pass through each other, as in the paper)' if s.rules == PAPER else
+              ' (robots have bodies; the collision-free schedule runs as an action dependency '
+              'graph)')
     lines = [f'team build of {s.structure}: {s.robots} robots, {s.rules} rules{ghosts}, '
              f'tree {s.tree}, plan {s.plan_id}',
              f'  steps            {s.steps_done} / {s.steps_total} done, '
              f'{s.steps_executed} executions seen (each step exactly once: {once})',
-             f'  batches          {s.batches}',
+             (f'  batches          {s.batches}' if s.rules == PAPER else
+              f'  revisions        {s.revisions} of the schedule'),
              f'  wall time        {s.wall_seconds:.1f} s (building {s.build_seconds:.2f} s{rate})',
              f'  refused actions  {s.refused_actions if s.refused_actions >= 0 else "unknown"}'
              + (f' ({s.collisions_refused} collisions)' if s.collisions_refused > 0 else ''),

@@ -20,7 +20,7 @@ from termes_ros.cli.processes import (node_command, observed_team, ros_environme
 from termes_ros.fleet.status import BuildState
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.planner import PlannerOptions, tree_for_team
-from termes_ros.planning.schedule import PAPER, RULES
+from termes_ros.planning.schedule import DAG, RULES
 from termes_ros.planning.structure import load_structure
 
 DEFAULT_DOMAIN = 42
@@ -37,7 +37,7 @@ class TeamOptions:
 
     structure: str
     robots: int = 3
-    rules: str = PAPER
+    rules: str = DAG
     tree: str = ''
     seed: int = PlannerOptions.seed
     search_flips: int = PlannerOptions.search_flips
@@ -62,6 +62,7 @@ class TeamSummary:
     steps_done: int = 0
     steps_executed: int = 0
     batches: int = 0
+    revisions: int = 0
     wall_seconds: float = 0.0
     build_seconds: float = 0.0
     refused_actions: int = -1
@@ -169,6 +170,7 @@ def fill_summary(summary: TeamSummary, observer, wall: float) -> None:
         summary.plan_id = progress.plan_id
         summary.steps_total, summary.steps_done = progress.steps_total, progress.steps_done
         summary.build_seconds = progress.elapsed_seconds
+        summary.revisions = progress.revisions
     if observer.batch_count is not None:
         summary.batches = observer.batch_count
     if observer.world is not None:

@@ -1,13 +1,19 @@
-"""One robot's work loop: register, claim a step, execute it on the driver, report (ROS-free).
+"""One robot's work loop: register, then claim and report steps (paper rules) or follow the
+schedule's revisions (dag rules) (ROS-free).
 
 The agent node runs :meth:`Agent.run` in a worker thread with links to the coordinator's
 services; tests run whole teams in one process with links straight onto a
 :class:`~termes_ros.fleet.coordinator.Coordinator` and a :class:`~termes_ros.fleet.world.World`.
 
-A step is executed as the paper describes it (:func:`termes_ros.planning.actions.step_actions`),
-by the driver. If an action is refused the step is reported failed (or done, when its block
-already moved) and the robot walks back to the reservoir; a robot that cannot get back stops
-(mode ``failed``).
+Under dag rules (the coordinator publishes revisions, heard on the :class:`GraphLink`'s board)
+the robot claims nothing: it runs its part of each revision it belongs to
+(:class:`~termes_ros.fleet.graph_robot.Follower`) and its steps count as done when the world
+shows their blocks moved.
+
+A claimed step is executed as the paper describes it
+(:func:`termes_ros.planning.actions.step_actions`), by the driver. If an action is refused the
+step is reported failed (or done, when its block already moved) and the robot walks back to the
+reservoir; a robot that cannot get back stops (mode ``failed``).
 """
 
 from __future__ import annotations
@@ -18,16 +24,22 @@ from typing import Callable, Optional, Protocol
 
 from termes_ros.fleet.coordinator import Ack, Assignment, Coordinator, Registration
 from termes_ros.fleet.driver import NO_ANSWER, RobotDriver
+from termes_ros.fleet.graph_robot import Board, Count, Follower, WorldView
+from termes_ros.fleet.graph_run import Phase, Revision
 from termes_ros.fleet.status import ClaimStatus, RobotMode
 from termes_ros.fleet.world import Outcome
-from termes_ros.planning.plan import Cell, Step
+from termes_ros.planning.plan import Cell, Plan, Step
+
+REVISION_WAIT_SECONDS = 0.5
+"""Longest wait for news on the board before the work loop looks around again."""
 
 
 class CoordinatorLink(Protocol):
     """The coordinator's services as one robot sees them (None: no answer in time)."""
 
-    def register(self, plan_id: str) -> Optional[Registration]:
-        """Join and get a session."""
+    def register(self, plan_id: str, resuming: bool) -> Optional[Registration]:
+        """Join and get a session; ``resuming``: this robot keeps its place in the schedule
+        (only its session was lost)."""
 
     def claim(self, session: str, request_id: int, wait_seconds: float) -> Optional[Assignment]:
         """Ask for the next step, letting the coordinator hold the answer ``wait_seconds``."""
@@ -40,6 +52,18 @@ class CoordinatorLink(Protocol):
                          claim_request_id: int, wait_seconds: float
                          ) -> Optional[tuple[Ack, Optional[Assignment]]]:
         """Report the step done and, if that is accepted, claim the next one (one exchange)."""
+
+
+@dataclass(frozen=True)
+class GraphLink:
+    """What a robot needs under dag rules: its id, the board it hears revisions and counts on,
+    how to publish its own count, the world's latest view and the plans heard, by id."""
+
+    robot_id: str
+    board: Board
+    publish: Callable[[Count], None]
+    world_view: Callable[[], Optional[WorldView]]
+    plan_of: Callable[[str], Optional[Plan]]
 
 
 @dataclass(frozen=True)
@@ -71,7 +95,8 @@ class Agent:
     def __init__(self, coordinator: CoordinatorLink, driver: RobotDriver,
                  publish: Callable[[AgentState], None], clock: Callable[[], float] = time.time,
                  claim_wait: float = 1.0, retry_seconds: float = 0.5,
-                 sleep: Callable[[float], None] = time.sleep) -> None:
+                 sleep: Callable[[float], None] = time.sleep,
+                 graph: Optional[GraphLink] = None) -> None:
         self._coordinator = coordinator
         self._driver = driver
         self._publish = publish
@@ -82,12 +107,25 @@ class Agent:
         self._session = ''
         self._last_request = 0
         self._next_assignment: Optional[Assignment] = None
+        self._registered = False
+        self._graph = graph
+        self._last_run: Optional[tuple[str, int]] = None
+        self._stop: Callable[[], bool] = lambda: False
+        self._follower = None if graph is None else Follower(
+            graph.robot_id, driver, graph.board, graph.publish, graph.world_view, self._track,
+            lambda: (self.state.cell, self.state.carrying), lambda: self._stop(),
+            sleep, self._step_event)
         self.state = AgentState()
 
     @property
     def session(self) -> str:
         """The current session token ('' when not registered)."""
         return self._session
+
+    def session_lost(self) -> None:
+        """The coordinator no longer knows this session (a refused heartbeat): register again
+        at the next chance, keeping the robot's place in the schedule."""
+        self._session = ''
 
     def _set(self, **changes) -> None:
         new = replace(self.state, **changes)
@@ -101,6 +139,7 @@ class Agent:
 
     def run(self, should_stop: Callable[[], bool]) -> str:
         """Work until the build is finished, the robot fails, or ``should_stop()``; final mode."""
+        self._stop = should_stop
         while (not should_stop()
                and self.state.mode not in (RobotMode.FINISHED, RobotMode.FAILED)):
             self.work_once()
@@ -110,6 +149,9 @@ class Agent:
         """One round: (re)register if needed, claim, execute and report. True if a step ran."""
         if not self._session and not self._register():
             return False
+        revision = self._graph.board.revision if self._graph is not None else None
+        if revision is not None and revision.plan_id in ('', self.state.plan_id):
+            return self._follow(revision)
         assignment, self._next_assignment = self._next_assignment, None
         if assignment is None:
             assignment = self._coordinator.claim(self._session, self._next_request(),
@@ -136,15 +178,55 @@ class Agent:
         if plan_id and plan_id != self.state.plan_id:
             self._set(plan_id=plan_id)
 
+    def _follow(self, revision: Revision) -> bool:
+        """Dag rules: run this robot's part of a revision it has not run yet, or wait for news.
+        True if a part ran."""
+        graph = self._graph
+        if revision.phase == Phase.FINISHED:
+            self._set(mode=RobotMode.FINISHED, detail='every step is done')
+            return False
+        key = (revision.epoch, revision.number)
+        plan = graph.plan_of(revision.plan_id)
+        if (revision.phase != Phase.RUNNING or graph.robot_id not in revision.robots
+                or key == self._last_run or plan is None):
+            why = {Phase.GATHERING: 'the coordinator gathers robots for the first revision',
+                   Phase.DRAINING: 'robots finish their steps for a new revision',
+                   Phase.STUCK: f'the build is stuck: {revision.detail}'}.get(revision.phase)
+            if why is None:
+                why = ('waiting for the plan' if plan is None
+                       else f'not in revision {revision.number}' if key != self._last_run
+                       else f'done with revision {revision.number}')
+            self._set(mode=RobotMode.WAITING, detail=why)
+            graph.board.wait(REVISION_WAIT_SECONDS)
+            return False
+        self._last_run = key
+        self._set(mode=RobotMode.IDLE, detail='')
+        ended = self._follower.run(plan, revision)
+        if ended == 'failed':
+            self._set(mode=RobotMode.FAILED, detail='could not get back to the reservoir')
+        return True
+
+    def _step_event(self, step_id: int, started: bool) -> None:
+        """The follower started or ended a step: publish it as the claim path does."""
+        now = self._clock()
+        if started:
+            self._set(mode=RobotMode.WORKING, detail='', step_id=step_id, step_started=now)
+            return
+        self._set(mode=RobotMode.IDLE, step_id=None, last_step_id=step_id,
+                  last_step_started=self.state.step_started, last_step_finished=now,
+                  steps_done=self.state.steps_done + 1)
+
     def _register(self) -> bool:
-        registration = self._coordinator.register(self.state.plan_id)
+        registration = self._coordinator.register(self.state.plan_id, self._registered)
         if registration is None or not registration.accepted:
             self._set(mode=RobotMode.WAITING, detail=registration.reason if registration
                       else 'coordinator not answering')
             self._sleep(self._retry_seconds)
             return False
         self._session = registration.session
-        self._set(mode=RobotMode.IDLE, detail='', plan_id=registration.plan_id)
+        self._registered = True
+        self._set(mode=RobotMode.IDLE, detail='',
+                  plan_id=registration.plan_id or self.state.plan_id)
         return True
 
     def _execute(self, step: Step, batch: int) -> None:
@@ -233,9 +315,9 @@ class LocalCoordinatorLink:
         self._coordinator = coordinator
         self._robot_id = robot_id
 
-    def register(self, plan_id: str) -> Registration:
+    def register(self, plan_id: str, resuming: bool) -> Registration:
         """See :meth:`CoordinatorLink.register`."""
-        return self._coordinator.register(self._robot_id, plan_id)
+        return self._coordinator.register(self._robot_id, plan_id, resuming)
 
     def claim(self, session: str, request_id: int, wait_seconds: float) -> Assignment:
         """See :meth:`CoordinatorLink.claim` (never holds: the caller is the only thread)."""

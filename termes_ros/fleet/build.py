@@ -5,19 +5,18 @@ A :class:`Build` holds one plan under one set of rules; the
 leases, request checks), the journal and the progress figures, and replaces the build as a whole
 on a new plan or a reset.
 
-Rules: ``dag`` hands out any step whose physical predecessors (``dag_predecessors``: an earlier
-step that writes a cell this one reads or writes, or reads the cell it writes) are all done and
-whose cells (its path and the cell it acts on) no step in progress uses: robots have bodies, so
-two robots in progress never meet (steps that share an entry cell run one after the other).
+Rules: under ``dag`` nothing is handed out (the robots run the schedule's revisions,
+:mod:`termes_ros.fleet.graph_run`); the build keeps the step states the world's record gives.
 ``paper`` hands out only steps of the current batch of the paper schedule and opens the next
 batch when every step of the current one is done (the barrier); a batch is cut for the robots
 holding a lease when it opens (the live fleet: robots die and join), the plan's count until
-that many robots registered; inside a batch it also waits for those predecessors, because the
-paper's rules ignore timing: a batch may hold a step on a node and a later one on its ancestor,
-and if the later robot raises the ancestor while the earlier robot still has to walk back over
-it, the way back can become illegal. Both rules hand the lowest ready step id first, so one
-robot executes the plan in its sequential order. A claim or a finished step costs O(log n) plus
-the step's successors.
+that many robots registered. Inside a batch a step also waits for its physical predecessors
+(``dag_predecessors``: an earlier step that writes a cell this one reads or writes, or reads the
+cell it writes), because the paper's rules ignore timing: a batch may hold a step on a node and
+a later one on its ancestor, and if the later robot raises the ancestor while the earlier robot
+still has to walk back over it, the way back can become illegal. The lowest ready step id goes
+first, so one robot executes the plan in its sequential order. A claim or a finished step costs
+O(log n) plus the step's successors.
 
 A claimed step whose robot vanished is *orphaned*: it stays claimed, without an owner, until it
 is reconciled with the world's heights: the block moved -> done, not moved -> pending again.
@@ -93,8 +92,6 @@ class Build:
         for sid, ps in enumerate(preds):
             for p in ps:
                 self._succs[p].append(sid)
-        self._cells = [frozenset(s.path) | {s.cell} for s in plan.steps]
-        self._cells_in_use: set[Cell] = set()
         self._ready = [sid for sid, left in enumerate(self._preds_left)
                        if left == 0 and self._batch_open(sid)]
         heapq.heapify(self._ready)
@@ -188,7 +185,7 @@ class Build:
         """Why nothing is ready now, for the robot told to wait."""
         if self._rules == PAPER:
             return f'batch {self._current_batch} is being finished by other robots'
-        return 'every ready step is taken or uses cells in use; waiting for steps to finish'
+        return 'dag rules: nothing is claimed'
 
     def counts(self) -> StepCounts:
         """The build's figures now (see :class:`StepCounts`)."""
@@ -201,6 +198,12 @@ class Build:
 
     # -- claims --------------------------------------------------------------------------
 
+    def begin(self) -> None:
+        """The robots start working (the first claim, or the first schedule revision): the
+        build's clock starts, unless it already runs."""
+        if self._started is None:
+            self._started = self._clock()
+
     def claim(self, robot_id: str) -> Optional[int]:
         """Hand the lowest ready step that may start now (:meth:`_first_free`) to
         ``robot_id``; its id, or None when there is none."""
@@ -209,11 +212,9 @@ class Build:
             return None
         self._ready.remove(sid)
         heapq.heapify(self._ready)
-        self._take_cells(sid)
         self._state[sid] = StepState.CLAIMED
         self._owner[sid] = robot_id
-        if self._started is None:
-            self._started = self._clock()
+        self.begin()
         return sid
 
     def restore_claim(self, sid: int, since: float) -> None:
@@ -225,7 +226,6 @@ class Build:
             return
         self._ready.remove(sid)
         heapq.heapify(self._ready)
-        self._take_cells(sid)
         self._state[sid] = StepState.CLAIMED
         self._orphaned_since[sid] = since
 
@@ -261,7 +261,6 @@ class Build:
 
     def release(self, sid: int) -> None:
         """Step ``sid`` failed or was not executed: pending again, ready at once."""
-        self._free_cells(sid)
         self._state[sid] = StepState.PENDING
         self._owner.pop(sid, None)
         self._orphaned_since.pop(sid, None)
@@ -271,7 +270,6 @@ class Build:
         """Step ``sid`` is done: count it, free its successors, pass a finished batch."""
         step = self._plan.steps[sid]
         was = self._state[sid]
-        self._free_cells(sid)
         self._state[sid] = StepState.DONE
         self._owner.pop(sid, None)
         self._orphaned_since.pop(sid, None)
@@ -294,27 +292,17 @@ class Build:
         if self.finished:
             self._finished = self._clock()
 
-    # -- cells in use (dag rules) ----------------------------------------------------------
-
     def _first_free(self) -> Optional[int]:
-        """The lowest ready step the rules let start now. O(ready log ready) under dag rules."""
-        if self._rules != DAG:
-            return self._ready[0] if self._ready else None
-        return next((sid for sid in sorted(self._ready)
-                     if self._cells_in_use.isdisjoint(self._cells[sid])), None)
-
-    def _take_cells(self, sid: int) -> None:
-        if self._rules == DAG:
-            self._cells_in_use |= self._cells[sid]
-
-    def _free_cells(self, sid: int) -> None:
-        if self._rules == DAG and self._state[sid] == StepState.CLAIMED:
-            self._cells_in_use -= self._cells[sid]
+        """The lowest ready step the rules let start now (none under dag rules). O(1)."""
+        if self._rules != PAPER:
+            return None
+        return self._ready[0] if self._ready else None
 
     # -- batches -------------------------------------------------------------------------
 
     def _batch_open(self, sid: int) -> bool:
-        """Whether the rules let the step's batch run now (always under dag rules)."""
+        """Whether the rules let the step's batch run now (always under dag rules: the step
+        counts as ready, though nobody claims it)."""
         return self._rules == DAG or self._batch_of[sid] == self._current_batch
 
     def _advance_batch(self) -> None:

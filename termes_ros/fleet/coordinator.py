@@ -19,6 +19,10 @@ Model (in the style of Open-RMF's free_fleet):
   ``pending`` again;
 - the plan is identified by :func:`~termes_ros.planning.plan.plan_id`; the same plan again is a
   no-op, a different plan while a build is unfinished is refused unless reset is requested;
+- under dag rules no steps are claimed: the robots run the revisions of a
+  :class:`~termes_ros.fleet.graph_run.GraphRun` (joins and leases lapsing start a drain; the
+  caller cuts each revision off its thread, :meth:`Coordinator.revision_job`), and steps count
+  as done when the world's record shows them;
 - the world is the ground truth (when the coordinator is given its record, ``world``): a step
   counts as done only once the world records its block moved by the reporting robot; a report
   the world does not confirm is refused (``unconfirmed`` when the world may only be late), and
@@ -35,11 +39,13 @@ import time
 from typing import Callable, Mapping, Optional
 
 from termes_ros.fleet.build import Build
+from termes_ros.fleet.graph_run import GraphRun, Phase, Revision
 from termes_ros.fleet.journal import Journal
 from termes_ros.fleet.status import BuildState, ClaimStatus, StepState
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan, plan_id, Step
-from termes_ros.planning.schedule import PAPER, RULES
+from termes_ros.planning.reschedule import RobotParts
+from termes_ros.planning.schedule import DAG, PAPER, RULES
 
 HeightsFn = Callable[[], Optional[list[list[int]]]]
 ROBOT_ID_MAX = 64
@@ -54,10 +60,25 @@ REQUEST_GAP_MAX = 1 << 20
 @dataclass(frozen=True)
 class WorldRecord:
     """What the world records of a build: its plan and, by step id, the robot that moved each
-    step's block."""
+    step's block; with its heights, the robots on the grid or carrying a block (``busy``) and
+    its count of accepted actions, when known (what cutting a revision needs)."""
 
     plan_id: str
     done_by: Mapping[int, str]
+    heights: Optional[list[list[int]]] = None
+    busy: frozenset[str] = frozenset()
+    actions: int = 0
+
+
+@dataclass(frozen=True)
+class RevisionJob:
+    """The inputs of the next revision (dag rules): the plan, the steps done and the heights
+    the world shows, and the robots to share the steps left (slot order)."""
+
+    plan: Plan
+    done: frozenset[int]
+    heights: list[list[int]]
+    robots: tuple[str, ...]
 
 
 WorldFn = Callable[[], Optional[WorldRecord]]
@@ -108,8 +129,10 @@ class Assignment:
 class Progress:
     """Figures for people: what the coordinator publishes on the progress topic.
 
-    ``rules`` is '' before a plan; ``current_batch`` is numbered from 0 (0 when there are no
-    batches); ``eta_seconds`` is -1 when unknown.
+    ``rules`` is '' before a plan; ``bodies`` whether robots have bodies (dag rules; under paper
+    rules they pass through each other, as in the paper); ``current_batch`` is numbered from 0
+    (0 when there are no batches); ``revisions`` counts the schedule revisions cut (dag rules);
+    ``eta_seconds`` is -1 when unknown.
     """
 
     state: BuildState
@@ -127,6 +150,8 @@ class Progress:
     steps_reclaimed: int
     elapsed_seconds: float
     eta_seconds: float
+    bodies: bool = False
+    revisions: int = 0
 
     @property
     def percent_done(self) -> float:
@@ -146,10 +171,14 @@ class Coordinator:
     """Serves one build at a time to the robots; see the module docstring."""
 
     def __init__(self, lease_seconds: float = 3.0, clock: Callable[[], float] = time.monotonic,
-                 journal: Optional[Journal] = None, world: Optional[WorldFn] = None) -> None:
+                 journal: Optional[Journal] = None, world: Optional[WorldFn] = None,
+                 gather_seconds: float = 5.0) -> None:
         if not lease_seconds > 0:
             raise TermesInputError(f'lease time must be positive, got {lease_seconds}')
         self.lease_seconds = float(lease_seconds)
+        self.gather_seconds = gather_seconds
+        self.epoch = secrets.token_hex(4)
+        self._graph: Optional[GraphRun] = None
         self._clock = clock
         self._journal = journal
         self._robots: dict[str, _Robot] = {}
@@ -174,6 +203,11 @@ class Coordinator:
     def finished(self) -> bool:
         """True when a plan is loaded and every step is done."""
         return self._build is not None and self._build.finished
+
+    @property
+    def graph(self) -> Optional[GraphRun]:
+        """The revisions of the build under dag rules (None under paper rules)."""
+        return self._graph
 
     def load_plan(self, plan: Plan, robots: int, rules: str = PAPER, reset: bool = False) -> Ack:
         """Adopt ``plan``, batched for ``robots`` robots, under ``rules``.
@@ -207,8 +241,12 @@ class Coordinator:
             else:
                 self._journal.start(pid, len(plan.steps), plan, robots, rules)
         self._build = Build(plan, robots, rules, self._clock, self._fleet)
+        self._graph = (GraphRun(plan, pid, robots, self.epoch, self._clock, self.gather_seconds)
+                       if rules == DAG else None)
         for robot in self._robots.values():
             robot.step_id = None
+        if self._graph is not None and self._robots:
+            self._graph.robot_seen()
         for sid in sorted(done_ids):
             self._build.mark_done(sid)
         if done_ids and self._build.finished and self._journal is not None:
@@ -236,6 +274,7 @@ class Coordinator:
     def reset(self) -> Ack:
         """Forget the build (and the journal's record of it); robots keep their sessions."""
         self._build = None
+        self._graph = None
         self._refusal = ''
         for robot in self._robots.values():
             robot.step_id = None
@@ -253,12 +292,14 @@ class Coordinator:
 
     # -- robots ---------------------------------------------------------------------------
 
-    def register(self, robot_id: str, plan_id_hint: str = '') -> Registration:
+    def register(self, robot_id: str, plan_id_hint: str = '',
+                 resuming: bool = False) -> Registration:
         """Give ``robot_id`` a fresh session; a re-registering robot ends its old one.
 
         The step the old session held (the robot restarted, or its report was refused) is
         orphaned and reconciled with the world, never handed back blindly: the robot may or may
-        not have moved its block.
+        not have moved its block. Under dag rules a robot that joins, or a member of the
+        running revision that comes back not ``resuming`` (a new process), starts a drain.
         """
         if not robot_id or len(robot_id) > ROBOT_ID_MAX or not robot_id.isprintable():
             return Registration(False, f'robot id must be 1..{ROBOT_ID_MAX} printable '
@@ -273,6 +314,8 @@ class Coordinator:
             self._build.orphan(old.step_id, self._clock())
         self._robots[robot_id] = _Robot(secrets.token_hex(8), self._clock() + self.lease_seconds)
         self._known.add(robot_id)
+        if self._graph is not None:
+            self._graph.joined(robot_id, resuming)
         return Registration(True, '', self._robots[robot_id].session, self.plan_id,
                             self.lease_seconds)
 
@@ -349,6 +392,10 @@ class Coordinator:
             return self._assigned(robot.step_id, 'already holds this step')
         if build.finished:
             return Assignment(True, 'every step is done', ClaimStatus.FINISHED, build.plan_id)
+        if self._graph is not None:
+            return Assignment(True, 'dag rules: robots run their part of the schedule '
+                                    'revision, nothing is claimed', ClaimStatus.WAIT,
+                              build.plan_id)
         sid = build.claim(robot_id)
         if sid is None:
             return Assignment(True, build.wait_reason(), ClaimStatus.WAIT, build.plan_id)
@@ -415,6 +462,8 @@ class Coordinator:
             self._journal.record_done(sid)
             if self._build.finished:
                 self._journal.mark_finished()
+        if self._graph is not None and self._build.finished:
+            self._graph.finished()
 
     def _record_release(self, sid: int) -> None:
         if self._journal is not None:
@@ -467,6 +516,8 @@ class Coordinator:
         for sid in found:
             build.settle(sid, True)
             self._record_done(sid)
+        if self._graph is not None:  # the way steps get done under dag rules: nothing to say
+            return []
         return [f'the world shows step {sid} done by {record.done_by[sid]!r}: counted done'
                 for sid in found]
 
@@ -484,6 +535,62 @@ class Coordinator:
                 self._journal.record_done(sid)
             if self._build.finished:
                 self._journal.mark_finished()
+        if self._graph is not None and self._build.finished:
+            self._graph.finished()
+
+    # -- revisions (dag rules) ------------------------------------------------------------
+
+    def live_robots(self) -> tuple[str, ...]:
+        """Robots holding a lease, sorted (the slot order of a new revision)."""
+        now = self._clock()
+        return tuple(sorted(rid for rid, r in self._robots.items() if r.expires >= now))
+
+    def strays(self) -> list[str]:
+        """Robots the world shows on the grid (or carrying) that hold no lease: bodies left by
+        robots that are gone, which the caller takes off the world before a revision is cut."""
+        record = self._world() if self._world is not None else None
+        if record is None or self._graph is None or self._graph.phase == Phase.RUNNING:
+            return []
+        return sorted(record.busy - set(self.live_robots()))
+
+    def revision_job(self) -> Optional[RevisionJob]:
+        """The inputs of the next revision when one is due (:meth:`GraphRun.cut_due`) and the
+        world's record is settled: of this plan, at least as fresh as every robot's last
+        counted action, with no robot on the grid or carrying a block. The caller schedules it
+        (:func:`~termes_ros.planning.reschedule.schedule_rest`, off its thread) and hands the
+        result to :meth:`adopt_revision` or :meth:`revision_stuck`."""
+        graph, build = self._graph, self._build
+        if graph is None or build is None or build.finished:
+            return None
+        live = self.live_robots()
+        if not graph.cut_due(live):
+            return None
+        record = self._world() if self._world is not None else None
+        if (record is None or record.plan_id != build.plan_id or record.heights is None
+                or record.actions < graph.world_mark or record.busy):
+            return None
+        graph.cutting()
+        done = frozenset(sid for sid in record.done_by if build.has_step(sid))
+        return RevisionJob(build.plan, done, record.heights, live)
+
+    def adopt_revision(self, robots: tuple[str, ...], parts: RobotParts) -> Revision:
+        """The next revision, as :meth:`revision_job` asked: ``robots[slot]`` runs
+        ``parts.parts[slot]``."""
+        self._build.begin()
+        return self._graph.adopt(robots, parts)
+
+    def revision_stuck(self, reason: str) -> Revision:
+        """No revision could be cut (``reason``, one line)."""
+        return self._graph.stuck(reason)
+
+    def counted(self, robot_id: str, epoch: str, number: int, done: int, stopped: bool,
+                stranded: bool, world_actions: int) -> bool:
+        """A robot's published count (:meth:`GraphRun.counted`); whether it is newly stranded
+        on the grid (the caller takes its body off the world)."""
+        if self._graph is None:
+            return False
+        return self._graph.counted(robot_id, epoch, number, done, stopped, stranded,
+                                   world_actions)
 
     # -- leases ---------------------------------------------------------------------------
 
@@ -504,6 +611,8 @@ class Coordinator:
             robot = self._robots.pop(rid)
             if robot.step_id is not None and build is not None:
                 build.orphan(robot.step_id, robot.expires)
+            if self._graph is not None:
+                self._graph.gone(rid)
         if build is not None:
             due = build.orphans_due(now if heights_as_of is None else heights_as_of)
             settle = self._settler(heights) if due else None
@@ -549,6 +658,10 @@ class Coordinator:
             state = BuildState.FINISHED
         else:
             state = BuildState.REFUSED_PLAN if self._refusal else BuildState.BUILDING
-        return Progress(state, self._refusal, build.plan_id, build.rules, counts.current_batch,
+        graph = self._graph
+        detail = self._refusal or (graph.detail if graph is not None else '')
+        return Progress(state, detail, build.plan_id, build.rules, counts.current_batch,
                         counts.batches_total, counts.done, counts.in_progress, counts.total,
-                        counts.placed, counts.removed, active, counts.reclaimed, elapsed, eta)
+                        counts.placed, counts.removed, active, counts.reclaimed, elapsed, eta,
+                        bodies=build.rules == DAG,
+                        revisions=graph.number + 1 if graph is not None else 0)

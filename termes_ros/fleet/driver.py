@@ -108,6 +108,10 @@ class WorldLink(Protocol):
 class RobotDriver(ABC):
     """The physical robot behind an agent; every call blocks until the action is over."""
 
+    whole_steps = False
+    """Whether :meth:`run_step` runs a step as one indivisible request (actions that take no
+    time) rather than as its calls one by one."""
+
     @abstractmethod
     def move_to(self, cell: Cell) -> Outcome:
         """Move onto the 4-adjacent ``cell`` (from the reservoir: onto an entry cell)."""
@@ -178,6 +182,7 @@ class SimulatedDriver(RobotDriver):
         self._rng = random.Random(pace.seed)
         self._sleep = sleep
         self._world_step = world_step if pace.instant else None
+        self.whole_steps = self._world_step is not None
 
     def run_step(self, step: Step) -> StepOutcome:
         """One request for the whole step when actions take no time, else action by action."""

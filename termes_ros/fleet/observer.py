@@ -1,18 +1,18 @@
 """Independent checks of a team build: the rules (from the robots' reports) and the bodies
 (from the world's motions).
 
-:class:`RuleObserver` checks, from the robots' own reports of when they ran which step, that the
-rules held.
-
-Independent of the coordinator: it is fed (robot, step, start, end) from the robots' published
-states, and the batches / dependencies from the planner's plan. Rules checked:
+:class:`RuleObserver` checks that the rules held, independently of the coordinator: it is fed
+(robot, step, start, end) from the robots' published states, the block operations the world
+performed (its motions), and the batches / dependencies from the planner's plan. Rules checked:
 
 - ``paper``: two steps whose executions overlap in time belong to the same batch;
-- ``dag``: a step starts only after each of its predecessors ended;
+- ``dag``: each cell's block operations happened in the plan's order of the steps acting on it,
+  and every step's block operation came after those of its physical predecessors (the graph
+  execution lets steps overlap, but never reorders what a cell sees);
 - both: every step of the plan executed exactly once.
 
-Sweep over executions sorted by start: O(n log n + overlapping pairs) for paper, O(n + edges)
-for dag.
+Sweep over executions sorted by start: O(n log n + overlapping pairs) for paper; for dag
+O(b log b + edges) for b block operations.
 """
 
 from __future__ import annotations
@@ -20,12 +20,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
-from termes_ros.fleet.world import Motion
+from termes_ros.fleet.world import Motion, RETIRE
 from termes_ros.planning.plan import Cell
 from termes_ros.planning.schedule import DAG, PAPER
 
 MOVES = ('move', 'leave')
 """The motion kinds that take a robot from one place to another."""
+BLOCK_KINDS = ('pick_up', 'drop')
+"""The motion kinds that move a block (on the grid when the motion's ``dst`` is a cell)."""
 
 
 @dataclass(frozen=True)
@@ -42,15 +44,23 @@ class RuleObserver:
     """Collects executions and lists the rule violations among them."""
 
     def __init__(self, rules: str, steps_total: int, batch_of: Sequence[int],
-                 predecessors: Optional[Sequence[Sequence[int]]] = None) -> None:
+                 predecessors: Optional[Sequence[Sequence[int]]] = None,
+                 step_cells: Sequence[Cell] = ()) -> None:
         if rules not in (PAPER, DAG):
             raise ValueError(f'unknown rules {rules!r}')
         self.rules = rules
         self.steps_total = steps_total
         self._batch_of = list(batch_of)
         self._preds = predecessors
+        self._step_cells = list(step_cells)
         self._seen: set[tuple[str, int, float]] = set()
         self.executions: list[Execution] = []
+        self._block_ops: dict[Cell, list[float]] = {}
+
+    def record_block_operation(self, cell: Cell, time: float) -> None:
+        """The world performed a block operation (a pick-up or drop on the grid) on ``cell`` at
+        ``time``."""
+        self._block_ops.setdefault(tuple(cell), []).append(time)
 
     def record(self, execution: Execution) -> None:
         """Add an execution (the same one seen again, e.g. a re-sent state, counts once)."""
@@ -94,13 +104,23 @@ class RuleObserver:
         return out
 
     def _dag_violations(self) -> list[str]:
+        """Block operations matched to steps cell by cell, in time and plan order; then every
+        predecessor's operation must come first."""
         out = []
-        by_step = {e.step_id: e for e in self.executions}
-        for e in self.executions:
-            for p in self._preds[e.step_id]:
-                before = by_step.get(p)
-                if before is None or before.finished > e.started:
-                    out.append(f'step {e.step_id} started before its predecessor {p} ended')
+        steps_on: dict[Cell, list[int]] = {}
+        for sid, cell in enumerate(self._step_cells):
+            steps_on.setdefault(tuple(cell), []).append(sid)
+        when: dict[int, float] = {}
+        for cell, times in self._block_ops.items():
+            sids = steps_on.get(cell, [])
+            if len(times) > len(sids):
+                out.append(f'cell {list(cell)} saw {len(times)} block operations, the plan '
+                           f'has {len(sids)}')
+            when.update(zip(sids, sorted(times)))
+        for sid, at in when.items():
+            for p in self._preds[sid]:
+                if p not in when or when[p] >= at:
+                    out.append(f'step {sid} moved its block before its predecessor {p} did')
         return out
 
 
@@ -124,7 +144,8 @@ class BodyObserver:
 
     A robot is *on* a cell from the end of the move that enters it to the end of the move that
     leaves it (at the reservoir, which holds any number, it is on no cell); a robot the world
-    took away and that reappears elsewhere left its cell when its next motion started. Found:
+    took away left its cell then (a retire motion), or, if that motion is missing, when its next
+    motion started. Found:
     two robots on one cell at once; two moves along one edge in opposite directions at
     overlapping times (the ground-entry edge included); a block operation on a cell another
     robot is on during the operation. O(m log m + collisions) for m motions.
@@ -155,7 +176,7 @@ class BodyObserver:
                     if here is not None:
                         stays.setdefault(here, []).append((since, m.start, rid))
                     here, since = m.src, m.start
-                if m.kind in MOVES:
+                if m.kind in MOVES or m.kind == RETIRE:
                     if here is not None:
                         stays.setdefault(here, []).append((since, m.end, rid))
                     here, since = m.dst, m.end

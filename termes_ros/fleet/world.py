@@ -39,19 +39,23 @@ from termes_ros.planning.plan import ADD, Cell, REMOVE, Step
 from termes_ros.planning.simulate import (action_error, apply_action, execute_step, GROUND,
                                           move_error)
 
+RETIRE = 'retire'
+"""The motion kind of a robot the world took off (its lease lapsed): it left its cell."""
 StepRef = tuple[str, int]
 """(plan id, step id) an action belongs to; plan id '' = the world's plan."""
 
 
 @dataclass(frozen=True)
 class Outcome:
-    """Answer to an action and where the robot is afterwards (``cell`` None: at the reservoir)."""
+    """Answer to an action and where the robot is afterwards (``cell`` None: at the reservoir);
+    ``world_actions``: the world's count of accepted actions after this one (0: unknown)."""
 
     accepted: bool
     reason: str
     cell: Optional[Cell]
     height: int
     carrying: bool
+    world_actions: int = 0
 
 
 @dataclass
@@ -69,9 +73,9 @@ class RobotBody:
 class Motion:
     """One accepted action as it happened in the world, for observers.
 
-    ``kind`` is a driver action name (move, leave, pick_up, drop); ``src`` is where the robot
-    was and ``dst`` the cell it entered or acted on (None: the reservoir); from ``start`` to
-    ``end`` by the world's clock.
+    ``kind`` is a driver action name (move, leave, pick_up, drop) or :data:`RETIRE`; ``src`` is
+    where the robot was and ``dst`` the cell it entered or acted on (None: the reservoir, or
+    off the world); from ``start`` to ``end`` by the world's clock.
     """
 
     robot_id: str
@@ -121,7 +125,8 @@ class World:
             self.accepted += 1
             self.robots[robot_id] = body
         height = 0 if body.cell is GROUND else int(self.heights[body.cell])
-        return Outcome(not reason, reason or '', body.cell, height, body.carrying)
+        return Outcome(not reason, reason or '', body.cell, height, body.carrying,
+                       self.accepted)
 
     def move(self, robot_id: str, cell: Cell, seconds: float = 0.0) -> Outcome:
         """One move onto the 4-adjacent ``cell`` (from the reservoir: onto an entry cell),
@@ -301,6 +306,8 @@ class World:
         if body is not None:
             self.held_by_retired += body.carrying
             self.accepted += 1
+            now = self.clock()
+            self.motions.append(Motion(robot_id, RETIRE, body.cell, None, now, now))
         return Outcome(True, '' if body is not None else 'not in the world', GROUND, 0, False)
 
     # -- the record of steps -------------------------------------------------------------

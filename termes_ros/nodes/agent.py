@@ -6,7 +6,10 @@ Parameters: ``robot_id`` (default: the namespace without '/', else ``robot1``), 
 ``pause_probability`` / ``pause_seconds`` / ``pace_seed`` (random pauses before actions),
 ``claim_wait``, ``service_timeout``, ``state_rate``. Publishes ``<namespace>/state``
 (RobotState; on every change and at ``state_rate`` Hz; RELIABLE + TRANSIENT_LOCAL, deep history,
-so observers miss nothing).
+so observers miss nothing). Under dag rules it follows ``/termes/schedule`` (ScheduleRevision)
+and ``/termes/action_counts`` (ActionCount, which it publishes after every action), with the
+plans of ``/termes/plan`` and the world's heights and robots of ``/termes/world/state``
+(:mod:`termes_ros.fleet.graph_robot`).
 While the coordinator's services cannot be found it says so in its log every 5 s; it logs each
 service it starts to wait for (and finding it after that), and each new reason the coordinator
 gives it to wait for a step.
@@ -27,24 +30,28 @@ import threading
 import time
 from typing import Any, Callable, Optional
 
+import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
-from termes_msgs.msg import RobotState
+from termes_msgs.msg import (ActionCount, Plan as PlanMsg, RobotState, ScheduleRevision,
+                             WorldState)
 from termes_msgs.srv import (ClaimStep, ExecuteStep, Heartbeat, RegisterRobot, ReportStep,
                              WorldAction)
 
-from termes_ros.fleet.agent import Agent, AgentState
+from termes_ros.fleet.agent import Agent, AgentState, GraphLink
 from termes_ros.fleet.coordinator import Ack, Assignment, Registration
 from termes_ros.fleet.deployment import UNREACHABLE_LOG_SECONDS, unreachable_message
 from termes_ros.fleet.driver import (LEAVE, MOVE, NO_ANSWER, Pace, PICK_UP, RobotDriver,
                                      SimulatedDriver, StepOutcome)
+from termes_ros.fleet.graph_robot import Board, Count, WorldView
 from termes_ros.fleet.status import RobotMode
 from termes_ros.fleet.world import Outcome
 from termes_ros.nodes import common
-from termes_ros.nodes.convert import (assignment_of, cell_msg, cell_of, duration_msg,
-                                      robot_state_msg, seconds_of, step_msg)
+from termes_ros.nodes.convert import (assignment_of, cell_msg, cell_of, count_msg, count_of,
+                                      duration_msg, matrix_of, revision_of, robot_state_msg,
+                                      seconds_of, step_msg, verified_plan_of)
 from termes_ros.planning.errors import TermesInputError
-from termes_ros.planning.plan import Cell, Step
+from termes_ros.planning.plan import Cell, Plan, Step
 
 _ACTIONS = {MOVE: WorldAction.Request.ACTION_MOVE, LEAVE: WorldAction.Request.ACTION_LEAVE,
             PICK_UP: WorldAction.Request.ACTION_PICK_UP}
@@ -148,11 +155,11 @@ class RosCoordinatorLink:
         self._services = services
         self._robot_id = robot_id
 
-    def register(self, plan_id: str) -> Optional[Registration]:
+    def register(self, plan_id: str, resuming: bool) -> Optional[Registration]:
         """Join through the RegisterRobot service."""
         services = self._services
         answer = services.call(services.register, RegisterRobot.Request(
-            robot_id=self._robot_id, plan_id=plan_id))
+            robot_id=self._robot_id, plan_id=plan_id, resuming=resuming))
         if answer is None:
             return None
         return Registration(answer.accepted, answer.reason, answer.session, answer.plan_id,
@@ -197,7 +204,7 @@ def _outcome_of(answer) -> Outcome:
     """The robot's whereabouts in a WorldAction or ExecuteStep answer."""
     return Outcome(answer.accepted, answer.reason,
                    cell_of(answer.position) if answer.on_grid else None, answer.height,
-                   answer.carrying_block)
+                   answer.carrying_block, answer.world_actions)
 
 
 class RosWorldLink:
@@ -296,9 +303,23 @@ class AgentNode(Node):
         self._state_pub = self.create_publisher(RobotState, common.ROBOT_STATE_TOPIC,
                                                 common.latched(common.ROBOT_STATE_DEPTH))
         self._lock = threading.Lock()
+        self._board = Board()
+        self._plans: dict[str, Plan] = {}
+        self._view: Optional[WorldView] = None
+        self._count_pub = self.create_publisher(ActionCount, common.ACTION_COUNTS_TOPIC,
+                                                common.latched(1))
+        graph = GraphLink(self.robot_id, self._board, self._publish_count, lambda: self._view,
+                          self._plans.get)
         self.agent = Agent(RosCoordinatorLink(services, self.robot_id),
                            DRIVERS[driver](self, services), self._on_change,
-                           claim_wait=claim_wait, sleep=self.stopping.sleep)
+                           claim_wait=claim_wait, sleep=self.stopping.sleep, graph=graph)
+        self.create_subscription(PlanMsg, common.PLAN_TOPIC, self._on_plan, common.latched(8))
+        self.create_subscription(ScheduleRevision, common.SCHEDULE_TOPIC, self._on_revision,
+                                 common.latched(10))
+        self.create_subscription(ActionCount, common.ACTION_COUNTS_TOPIC, self._on_count,
+                                 common.latched(common.COUNTS_DEPTH))
+        self.create_subscription(WorldState, common.WORLD_STATE_TOPIC, self._on_world,
+                                 common.latched(1))
         self._wait_logged = ''
         self._heartbeat = self.create_client(Heartbeat, common.HEARTBEAT_SERVICE,
                                              callback_group=MutuallyExclusiveCallbackGroup())
@@ -311,6 +332,52 @@ class AgentNode(Node):
         self._worker.start()
         self._coordinator_seen = time.monotonic()
         self.create_timer(UNREACHABLE_LOG_SECONDS, self._check_coordinator)
+
+    # -- what the robot hears (dag rules) ----------------------------------------------
+
+    def _on_plan(self, msg: PlanMsg) -> None:
+        """Keep the plans heard (a revision names its plan by id); a bad one is ignored."""
+        if msg.plan_id in self._plans:
+            return
+        try:
+            plan = verified_plan_of(msg)
+        except TermesInputError as exc:
+            self.get_logger().warn(f'plan {msg.plan_id} ignored: {exc}')
+            return
+        self._plans[msg.plan_id] = plan
+
+    def _on_revision(self, msg: ScheduleRevision) -> None:
+        plan = self._plans.get(msg.plan_id)
+        try:
+            revision = revision_of(msg, len(plan.steps) if plan is not None else 0)
+        except TermesInputError as exc:
+            self.get_logger().warn(f'schedule revision ignored: {exc}')
+            return
+        self._board.heard_revision(revision)
+
+    def _on_count(self, msg: ActionCount) -> None:
+        self._board.heard_count(count_of(msg))
+
+    def _on_world(self, msg: WorldState) -> None:
+        """Keep what the way home needs: heights, entries and the other robots' cells."""
+        plan = self._plans.get(msg.plan_id)
+        try:
+            heights = np.array(matrix_of(msg.heights), dtype=np.int64)
+        except TermesInputError as exc:
+            self.get_logger().warn(f'world state ignored: {exc}')
+            return
+        if plan is None or heights.shape != plan.shape:
+            return
+        occupied = frozenset(cell_of(r.cell) for r in msg.robots
+                             if r.on_grid and r.robot_id != self.robot_id)
+        self._view = WorldView(heights, frozenset(plan.entries), occupied)
+
+    def _publish_count(self, count: Count) -> None:
+        """Send this robot's count (from the worker thread); heard by this robot at once."""
+        self._board.heard_count(count)
+        msg = count_msg(count, self.get_clock().now().to_msg())
+        with self._lock:
+            self._count_pub.publish(msg)
 
     def _check_coordinator(self) -> None:
         """Warn while the coordinator's services cannot be found (until the work loop ends):
@@ -359,6 +426,16 @@ class AgentNode(Node):
             return
         self._beat_future = self._heartbeat.call_async(Heartbeat.Request(robot_id=self.robot_id,
                                                                          session=session))
+        self._beat_future.add_done_callback(lambda future: self._beat_answered(future, session))
+
+    def _beat_answered(self, future, session: str) -> None:
+        """A refused heartbeat means the coordinator lost the session (it restarted, or the
+        lease lapsed): the robot registers again at its next chance."""
+        answer = future.result() if not future.cancelled() else None
+        if answer is not None and not answer.accepted and self.agent.session == session:
+            self.get_logger().warn(f'{self.robot_id}: heartbeat refused ({answer.reason}); '
+                                   'registering again')
+            self.agent.session_lost()
 
     def _on_change(self, state: AgentState) -> None:
         """Publish a new state; a new reason to wait is logged too."""

@@ -31,6 +31,8 @@ BATCHES_TOPIC = '/termes/batches'
 PROGRESS_TOPIC = '/termes/progress'
 WORLD_STATE_TOPIC = '/termes/world/state'
 MOTIONS_TOPIC = '/termes/world/motions'
+SCHEDULE_TOPIC = '/termes/schedule'
+ACTION_COUNTS_TOPIC = '/termes/action_counts'
 MARKERS_TOPIC = '/termes/world/markers'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 ROBOT_STATE_TOPIC = 'state'
@@ -56,6 +58,10 @@ ROBOT_STATE_DEPTH = 10000
 (a robot publishes about two states per step, and one robot may run thousands of steps)."""
 MOTION_DEPTH = 10000
 """History kept on the world's motion topic, for an observer that lags."""
+COUNTS_DEPTH = 1000
+"""Queue of a reader of the action counts: every robot's counts share one topic, so a short
+queue could drop one robot's last count under another's newer ones (a writer keeps only its
+last, for late readers)."""
 
 
 def latched(depth: int = 1) -> QoSProfile:

@@ -13,20 +13,31 @@ from typing import Optional, Sequence, TypeVar
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from termes_msgs.msg import Assignment as AssignmentMsg, BatchPlan, Cell as CellMsg
+from termes_msgs.msg import ActionCount, Assignment as AssignmentMsg, BatchPlan, Cell as CellMsg
 from termes_msgs.msg import HeightMap, Plan as PlanMsg, PlanProgress, PlanStats, RobotMotion
-from termes_msgs.msg import RobotState, Step as StepMsg, StepBatch, TreeEdge
+from termes_msgs.msg import RobotPart as RobotPartMsg, RobotState, ScheduleRevision
+from termes_msgs.msg import Step as StepMsg, StepBatch, TreeEdge
 
 from termes_ros.fleet.agent import AgentState
 from termes_ros.fleet.coordinator import Assignment, Progress
+from termes_ros.fleet.graph_robot import Count
+from termes_ros.fleet.graph_run import Phase, Revision
 from termes_ros.fleet.health import Health
 from termes_ros.fleet.status import BuildState, ClaimStatus, RobotMode
-from termes_ros.fleet.world import Motion
+from termes_ros.fleet.world import Motion, RETIRE
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import ADD, Cell, check_grid_shape, Plan, plan_id, REMOVE, Step
+from termes_ros.planning.reschedule import RobotPart, RobotParts
 from termes_ros.planning.schedule import DAG, PAPER
 
 RULES_CODES = {PAPER: PlanMsg.RULES_PAPER, DAG: PlanMsg.RULES_DAG}
+PHASE_CODES = {Phase.GATHERING: ScheduleRevision.PHASE_GATHERING,
+               Phase.RUNNING: ScheduleRevision.PHASE_RUNNING,
+               Phase.DRAINING: ScheduleRevision.PHASE_DRAINING,
+               Phase.FINISHED: ScheduleRevision.PHASE_FINISHED,
+               Phase.STUCK: ScheduleRevision.PHASE_STUCK}
+REVISION_ROBOTS_MAX = 1024
+"""Most robots a revision message may name (the coordinator registers no more)."""
 STATUS_CODES = {ClaimStatus.ASSIGNED: AssignmentMsg.STATUS_ASSIGNED,
                 ClaimStatus.WAIT: AssignmentMsg.STATUS_WAIT,
                 ClaimStatus.FINISHED: AssignmentMsg.STATUS_FINISHED,
@@ -42,7 +53,8 @@ MODE_CODES = {RobotMode.STARTING: RobotState.MODE_STARTING,
               RobotMode.FINISHED: RobotState.MODE_FINISHED,
               RobotMode.FAILED: RobotState.MODE_FAILED}
 MOTION_CODES = {'move': RobotMotion.KIND_MOVE, 'leave': RobotMotion.KIND_LEAVE,
-                'pick_up': RobotMotion.KIND_PICK_UP, 'drop': RobotMotion.KIND_DROP}
+                'pick_up': RobotMotion.KIND_PICK_UP, 'drop': RobotMotion.KIND_DROP,
+                RETIRE: RobotMotion.KIND_RETIRE}
 
 _Value = TypeVar('_Value')
 
@@ -294,7 +306,8 @@ def progress_msg(progress: Progress, stamp: Optional[object] = None) -> PlanProg
                        robots_active=progress.robots_active,
                        steps_reclaimed=progress.steps_reclaimed,
                        elapsed=duration_msg(progress.elapsed_seconds),
-                       eta=duration_msg(progress.eta_seconds))
+                       eta=duration_msg(progress.eta_seconds), bodies=progress.bodies,
+                       revisions=progress.revisions)
     if stamp is not None:
         out.header.stamp = stamp
     return out
@@ -310,7 +323,65 @@ def progress_of(msg: PlanProgress) -> Progress:
                     msg.plan_id, rules, msg.current_batch, msg.batches_total, msg.steps_done,
                     msg.steps_in_progress, msg.steps_total, msg.blocks_placed,
                     msg.blocks_removed, msg.robots_active, msg.steps_reclaimed,
-                    seconds_of(msg.elapsed), eta if eta >= 0 else -1.0)
+                    seconds_of(msg.elapsed), eta if eta >= 0 else -1.0, msg.bodies,
+                    msg.revisions)
+
+
+def revision_msg(revision: Revision, stamp: Optional[object] = None) -> ScheduleRevision:
+    """A schedule revision as a ScheduleRevision message."""
+    parts = revision.parts.parts if revision.parts is not None else ()
+    out = ScheduleRevision(
+        plan_id=revision.plan_id, epoch=revision.epoch, number=revision.number,
+        phase=PHASE_CODES[revision.phase], detail=revision.detail,
+        robot_ids=list(revision.robots), gone=list(revision.gone),
+        makespan=revision.parts.makespan if revision.parts is not None else 0,
+        parts=[RobotPartMsg(step_ids=list(p.steps), wait_action=[w[0] for w in p.waits],
+                            wait_slot=[w[1] for w in p.waits],
+                            wait_index=[w[2] for w in p.waits]) for p in parts])
+    if stamp is not None:
+        out.header.stamp = stamp
+    return out
+
+
+def revision_of(msg: ScheduleRevision, steps_total: int) -> Revision:
+    """A ScheduleRevision message as a revision of a plan of ``steps_total`` steps, checked:
+    TermesInputError for an unknown phase, parts that do not match the robots, a step id
+    outside the plan, a wait on a slot that does not exist or arrays of unequal length."""
+    phase = decode(PHASE_CODES, msg.phase, 'schedule phase')
+    robots = len(msg.robot_ids)
+    if robots > REVISION_ROBOTS_MAX or len(msg.gone) > REVISION_ROBOTS_MAX:
+        raise TermesInputError(f'a revision names at most {REVISION_ROBOTS_MAX} robots')
+    if phase == Phase.RUNNING and len(msg.parts) != robots:
+        raise TermesInputError(f'{len(msg.parts)} parts for {robots} robots')
+    parts = []
+    for p in msg.parts:
+        if not len(p.wait_action) == len(p.wait_slot) == len(p.wait_index):
+            raise TermesInputError('wait arrays of unequal length')
+        if any(sid >= steps_total for sid in p.step_ids):
+            raise TermesInputError(f'a step id beyond the plan (0..{steps_total - 1})')
+        if any(slot >= robots for slot in p.wait_slot):
+            raise TermesInputError(f'a wait on a slot beyond the robots (0..{robots - 1})')
+        parts.append(RobotPart(tuple(p.step_ids), tuple(zip(p.wait_action, p.wait_slot,
+                                                            p.wait_index))))
+    return Revision(msg.plan_id, msg.epoch, msg.number, phase, tuple(msg.robot_ids),
+                    RobotParts(tuple(parts), msg.makespan) if parts else None,
+                    tuple(msg.gone), msg.detail)
+
+
+def count_msg(count: Count, stamp: Optional[object] = None) -> ActionCount:
+    """A robot's count of completed actions as an ActionCount message."""
+    out = ActionCount(robot_id=count.robot_id, epoch=count.epoch, number=count.number,
+                      done=count.done, stopped=count.stopped, stranded=count.stranded,
+                      world_actions=count.world_actions)
+    if stamp is not None:
+        out.header.stamp = stamp
+    return out
+
+
+def count_of(msg: ActionCount) -> Count:
+    """An ActionCount message as a robot's count."""
+    return Count(msg.robot_id, msg.epoch, msg.number, msg.done, msg.stopped, msg.stranded,
+                 msg.world_actions)
 
 
 def robot_state_msg(robot_id: str, state: AgentState, stamp: Optional[object] = None

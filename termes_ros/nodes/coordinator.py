@@ -12,7 +12,11 @@ admin token (``admin_token_file``, else the ``TERMES_ADMIN_TOKEN`` environment v
 neither, resets are refused). Publishes ``/termes/progress`` (PlanProgress) on change (at
 most ``progress_max_rate`` Hz) and at ``progress_rate`` Hz, and ``/termes/batches``
 (BatchPlan: every batch it enforces in one message, latched) when a plan is loaded, on every
-re-cut for the live fleet and after a reset. Publishes ``/diagnostics`` (DiagnosticArray) at
+re-cut for the live fleet and after a reset. Under dag rules robots claim nothing: the
+coordinator publishes ``/termes/schedule`` (ScheduleRevision, latched) on every change, hears
+the robots' ``/termes/action_counts`` (ActionCount) and cuts each new revision (after
+``gather_seconds`` or a full team, a join, a lapsed lease) in a worker thread from the world's
+state (:mod:`termes_ros.fleet.graph_run`). Publishes ``/diagnostics`` (DiagnosticArray) at
 ``diagnostics_rate`` Hz: leases, refused requests, executor lag, journal
 (:mod:`termes_ros.fleet.health` says what each level means).
 
@@ -24,6 +28,7 @@ that await, the Coordinator needs no lock, and no callback waits on another that
 
 from __future__ import annotations
 
+from concurrent.futures import Future as ThreadFuture, ThreadPoolExecutor
 import os
 from pathlib import Path
 import secrets
@@ -34,21 +39,24 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.task import Future
 from diagnostic_msgs.msg import DiagnosticArray
-from termes_msgs.msg import BatchPlan, Plan as PlanMsg, PlanProgress, WorldState
+from termes_msgs.msg import (ActionCount, BatchPlan, Plan as PlanMsg, PlanProgress,
+                             ScheduleRevision, WorldState)
 from termes_msgs.srv import (ClaimStep, Heartbeat, RegisterRobot, ReportStep, ResetBuild,
                              WorldAction)
 
 from termes_ros.fleet.build import Build
-from termes_ros.fleet.coordinator import Assignment, Coordinator, WorldRecord
+from termes_ros.fleet.coordinator import Assignment, Coordinator, RevisionJob, WorldRecord
 from termes_ros.fleet.health import (journal_health, Lag, lag_health, lease_health,
                                      refusal_health, Tally)
 from termes_ros.fleet.journal import Journal
 from termes_ros.fleet.status import BuildState, ClaimStatus
 from termes_ros.nodes import common
-from termes_ros.nodes.convert import (assignment_msg, batch_plan_msg, diagnostics_msg,
-                                      duration_msg, matrix_of, plan_msg, progress_msg, rules_of,
-                                      seconds_of, verified_plan_of)
+from termes_ros.nodes.convert import (assignment_msg, batch_plan_msg,
+                                      diagnostics_msg, duration_msg, matrix_of, plan_msg,
+                                      progress_msg, revision_msg, rules_of, seconds_of,
+                                      verified_plan_of)
 from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.reschedule import RobotParts, schedule_rest
 from termes_ros.planning.schedule import paper_batches
 
 ADMIN_TOKEN_ENV = 'TERMES_ADMIN_TOKEN'
@@ -92,10 +100,16 @@ class CoordinatorNode(Node):
                                     'file holding the admin token for reset '
                                     f'(else ${ADMIN_TOKEN_ENV})')
         self._admin_token = admin_token(token_file)
+        gather = common.declare(self, 'gather_seconds', 5.0,
+                                'dag rules: longest wait for the planned team before the first '
+                                'schedule revision, s')
         self._world_record: Optional[WorldRecord] = None
         self._world_waiters: list[Future] = []
         self.coordinator = Coordinator(lease, journal=Journal(journal) if journal else None,
-                                       world=lambda: self._world_record)
+                                       world=lambda: self._world_record, gather_seconds=gather)
+        self._cutter = ThreadPoolExecutor(max_workers=1, thread_name_prefix='revision')
+        self._cut: Optional[tuple[RevisionJob, ThreadFuture]] = None
+        self._revision_key: Optional[tuple] = None
         self._heights: Optional[list[list[int]]] = None
         self._world_plan = ''
         self._heights_as_of = 0.0
@@ -121,6 +135,10 @@ class CoordinatorNode(Node):
                                  common.latched(PLANS_HEARD), callback_group=group)
         self.create_subscription(WorldState, common.WORLD_STATE_TOPIC, self._on_world,
                                  common.latched(1), callback_group=group)
+        self.create_subscription(ActionCount, common.ACTION_COUNTS_TOPIC, self._on_count,
+                                 common.latched(common.COUNTS_DEPTH), callback_group=group)
+        self._schedule_pub = self.create_publisher(ScheduleRevision, common.SCHEDULE_TOPIC,
+                                                   common.latched(1))
         self._progress_pub = self.create_publisher(PlanProgress, common.PROGRESS_TOPIC,
                                                    common.reliable(10))
         self._batches_pub = self.create_publisher(BatchPlan, common.BATCHES_TOPIC,
@@ -186,7 +204,9 @@ class CoordinatorNode(Node):
         except TermesInputError as exc:
             self.get_logger().warn(f'world state ignored: {exc}')
             return
-        self._world_record = WorldRecord(msg.plan_id, dict(zip(msg.done_steps, msg.done_by)))
+        busy = frozenset(r.robot_id for r in msg.robots if r.on_grid or r.carrying_block)
+        self._world_record = WorldRecord(msg.plan_id, dict(zip(msg.done_steps, msg.done_by)),
+                                         self._heights, busy, msg.actions_accepted)
         waiters, self._world_waiters = self._world_waiters, []
         for waiter in waiters:
             if not waiter.done():
@@ -231,7 +251,8 @@ class CoordinatorNode(Node):
     # -- robots -------------------------------------------------------------------------
 
     def _on_register(self, request: RegisterRobot.Request, response: RegisterRobot.Response):
-        registration = self.coordinator.register(request.robot_id, request.plan_id)
+        registration = self.coordinator.register(request.robot_id, request.plan_id,
+                                                 request.resuming)
         response.accepted, response.reason = registration.accepted, registration.reason
         response.session, response.plan_id = registration.session, registration.plan_id
         response.lease = duration_msg(registration.lease_seconds)
@@ -319,6 +340,52 @@ class CoordinatorNode(Node):
             response.next_assignment = assignment_msg(assignment)
         return response
 
+    # -- schedule revisions (dag rules) -------------------------------------------------
+
+    def _on_count(self, msg: ActionCount) -> None:
+        """A robot's count of completed actions; a robot stranded on the grid is taken off the
+        world (a real fleet needs a person to take it away)."""
+        if self.coordinator.counted(msg.robot_id, msg.epoch, msg.number, msg.done, msg.stopped,
+                                    msg.stranded, msg.world_actions):
+            self.get_logger().warn(f'robot {msg.robot_id} is stranded on the grid: taken off')
+            self._retire(msg.robot_id)
+
+    def _revise(self) -> None:
+        """Cut a revision when one is due (in the worker thread), adopt a finished cut, and
+        publish the revision whenever it changed."""
+        graph = self.coordinator.graph
+        if graph is None:
+            self._revision_key = None
+            return
+        for robot_id in self.coordinator.strays():
+            self.get_logger().warn(f'robot {robot_id} holds no lease but is on the grid in the '
+                                   'world: taken off')
+            self._retire(robot_id)
+        if self._cut is None:
+            job = self.coordinator.revision_job()
+            if job is not None:
+                self._cut = (job, self._cutter.submit(schedule_rest, job.plan, job.done,
+                                                      job.heights, len(job.robots)))
+        elif self._cut[1].done():
+            job, future = self._cut
+            self._cut = None
+            try:
+                parts: RobotParts = future.result()
+            except TermesInputError as exc:
+                self.coordinator.revision_stuck(str(exc))
+                self.get_logger().error(f'no schedule for the steps left: {exc}')
+            else:
+                revision = self.coordinator.adopt_revision(job.robots, parts)
+                self.get_logger().info(
+                    f'schedule revision {revision.number}: {parts.steps} steps left over '
+                    f'{len(job.robots)} robots, makespan {parts.makespan} units')
+        revision = graph.revision
+        key = (revision.plan_id, revision.epoch, revision.number, revision.phase, revision.gone)
+        if key != self._revision_key:
+            self._revision_key = key
+            self._schedule_pub.publish(revision_msg(revision, self.get_clock().now().to_msg()))
+            self._changed()
+
     # -- housekeeping -------------------------------------------------------------------
 
     def _changed(self) -> None:
@@ -375,6 +442,7 @@ class CoordinatorNode(Node):
         elif self._dirty:
             self._publish_progress()
         self._publish_batches()
+        self._revise()
 
     def _retire(self, robot_id: str) -> None:
         """Ask the world to take a robot that lost its lease off the grid (fire and forget:
@@ -402,6 +470,11 @@ class CoordinatorNode(Node):
                            if progress.plan_id else 'no build')]
         self._diagnostics_pub.publish(diagnostics_msg(healths, self.get_fully_qualified_name(),
                                                       self.get_clock().now().to_msg()))
+
+    def destroy_node(self) -> None:
+        """Let a revision being cut finish in its thread, then go."""
+        self._cutter.shutdown(wait=False, cancel_futures=True)
+        super().destroy_node()
 
     def _publish_progress(self) -> None:
         self._progress_pub.publish(progress_msg(self.coordinator.progress(),

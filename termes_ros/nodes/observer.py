@@ -19,7 +19,7 @@ from termes_msgs.msg import (BatchPlan, Plan as PlanMsg, PlanProgress, RobotMoti
                              WorldState)
 
 from termes_ros.fleet.coordinator import Progress
-from termes_ros.fleet.observer import BodyObserver, Execution, RuleObserver
+from termes_ros.fleet.observer import BLOCK_KINDS, BodyObserver, Execution, RuleObserver
 from termes_ros.nodes import common
 from termes_ros.nodes.convert import (batches_of, matrix_of, motion_of, plan_of, progress_of,
                                       rules_of, seconds_of, step_id_of)
@@ -124,7 +124,10 @@ class TeamObserver(Node):
         n = len(self.plan.steps)
         observer = RuleObserver(self.rules, n,
                                 [self._batch_of.get(i, -1) for i in range(n)],
-                                dag_predecessors(self.plan))
+                                dag_predecessors(self.plan), [s.cell for s in self.plan.steps])
         for e in self._executions:
             observer.record(e)
+        for m in self.bodies.motions:
+            if m.kind in BLOCK_KINDS and m.dst is not None:
+                observer.record_block_operation(m.dst, m.start)
         return observer

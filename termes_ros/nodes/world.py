@@ -247,6 +247,7 @@ class WorldNode(Node):
         if out.cell is not None:
             response.position = cell_msg(out.cell)
         response.height, response.carrying_block = out.height, out.carrying
+        response.world_actions = out.world_actions
 
     @common.guarded
     def _on_action(self, request: WorldAction.Request, response: WorldAction.Response):

@@ -41,7 +41,7 @@ import heapq
 from termes_ros.planning.plan import Cell, Plan, Step
 from termes_ros.planning.simulate import GROUND, action_error, move_error
 from termes_ros.planning.timing import (
-    BLOCK, MOVE, RESERVOIR, Action, Timed, actions, duration, makespan, positions)
+    BLOCK, MOVE, RESERVOIR, Action, Heights, Timed, actions, duration, makespan, positions)
 
 
 def dag_predecessors(plan: Plan) -> list[list[int]]:
@@ -158,13 +158,17 @@ class _Timeline:
     after each, so a height is one binary search.
     """
 
-    def __init__(self, plan: Plan, collisions: bool) -> None:
+    def __init__(self, plan: Plan, collisions: bool, start: Heights | None = None) -> None:
         self.plan = plan
         self.collisions = collisions
         self.shape = plan.shape
         self.entries = set(plan.entries)
         # per cell, the sorted slots of its block operations and its height after each
         self.writes: dict[Cell, tuple[list[int], list[int]]] = {}
+        for r, row in enumerate(() if start is None else start):
+            for c, h in enumerate(row):
+                if h:  # a height from before time 0: a write at slot -1
+                    self.writes[(r, c)] = ([-1], [int(h)])
         self.written = _Masks()  # bit t: a block operation on the cell during t
         self.occupied = _Masks()  # bit t: a robot on the cell at time t (target cells only)
         self.blocked = _Masks()  # bit t: nobody else may stand on the cell at t
@@ -324,7 +328,8 @@ def step_trajectories(plan: Plan) -> list[Trajectory]:
 
 def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
                   collisions: bool = True, priority: list[int] | None = None,
-                  trajectories: list[Trajectory] | None = None) -> list[Timed]:
+                  trajectories: list[Trajectory] | None = None,
+                  start: Heights | None = None) -> list[Timed]:
     """Schedule the plan on ``robots`` robots under the DAG rules (module docstring).
 
     Returns one :class:`Timed` per step, indexed by step id. Steps are placed one at a time in
@@ -335,7 +340,8 @@ def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
     L cells rules out every start that collides (:meth:`_Timeline.conflicts`); each remaining
     try costs O(L log W) physics checks for W block operations per cell. With
     ``collisions=False`` robots are ghosts to each other (the paper's model): only the heights
-    are checked. ``trajectories``: the plan's :func:`step_trajectories`, if known.
+    are checked. ``trajectories``: the plan's :func:`step_trajectories`, if known. ``start``:
+    the heights at time 0 (default all 0), for the rest of a build begun earlier.
     """
     n = len(plan.steps)
     if preds is None:
@@ -350,7 +356,7 @@ def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
     heapq.heapify(ready)
     if trajectories is None:
         trajectories = step_trajectories(plan)
-    timeline = _Timeline(plan, collisions)
+    timeline = _Timeline(plan, collisions, start)
     busy: list[list[tuple[int, int]]] = [[] for _ in range(robots)]
     out: list[Timed | None] = [None] * n
     horizon = 0
@@ -383,8 +389,10 @@ def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
     return out  # type: ignore[return-value]
 
 
-def dag_schedule(plan: Plan, robots: int, collisions: bool = True) -> list[Timed]:
-    """The shorter of two list schedules: critical-path priority, and plan order.
+def dag_schedule(plan: Plan, robots: int, collisions: bool = True,
+                 start: Heights | None = None) -> list[Timed]:
+    """The shorter of two list schedules: critical-path priority, and plan order (from the
+    heights ``start``, default all 0).
 
     Neither priority wins everywhere (list scheduling has anomalies); trying both costs twice
     the time and gains a few percent on the building models.
@@ -392,6 +400,6 @@ def dag_schedule(plan: Plan, robots: int, collisions: bool = True) -> list[Timed
     preds = dag_predecessors(plan)
     trajectories = step_trajectories(plan)
     plan_order = [-i for i in range(len(plan.steps))]
-    options = [list_schedule(plan, robots, preds, collisions, priority, trajectories)
+    options = [list_schedule(plan, robots, preds, collisions, priority, trajectories, start)
                for priority in (None, plan_order)]
     return min(options, key=lambda timed: makespan(plan, timed))

@@ -32,7 +32,7 @@ and the ``(step, robot, start)`` triples, and expands every step itself.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterable, NamedTuple
+from typing import Iterable, NamedTuple, Sequence
 
 import numpy as np
 
@@ -40,8 +40,11 @@ from termes_ros.planning.actions import BLOCK, MOVE, RESERVOIR, step_actions
 from termes_ros.planning.plan import Cell, Plan, Step
 from termes_ros.planning.simulate import GROUND, action_error, apply_action, move_error
 
-__all__ = ['MOVE', 'BLOCK', 'RESERVOIR', 'Action', 'Timed', 'duration', 'makespan', 'actions',
-           'positions', 'ReplayResult', 'replay']
+__all__ = ['MOVE', 'BLOCK', 'RESERVOIR', 'Action', 'Timed', 'Heights', 'duration', 'makespan',
+           'actions', 'positions', 'ReplayResult', 'replay']
+
+Heights = Sequence[Sequence[int]]
+"""A height matrix of the padded grid (lists, tuples or a numpy array)."""
 
 
 class Action(NamedTuple):
@@ -162,16 +165,19 @@ def _collisions(plan: Plan, timed: list[Timed]) -> tuple[list, dict]:
 
 
 def replay(plan: Plan, timed: Iterable[Timed], robots: int,
-           collisions: bool = True) -> ReplayResult:
+           collisions: bool = True, start: Heights | None = None) -> ReplayResult:
     """Replay a timed schedule action by action in time order; report the first violation.
 
     Checks the schedule's shape (every step once, robot ids, no robot in two steps at once),
     every move and block operation against the heights at its time unit, two operations on one
     cell in a unit, the collision rules when ``collisions`` (module docstring), and that the
-    grid ends at the target. O(A log A) for A actions in total.
+    grid ends at the target. ``start``: the heights at time 0 (default all 0). O(A log A) for
+    A actions in total.
     """
     timed = list(timed)
     heights = np.zeros((len(plan.target), len(plan.target[0])), dtype=np.int64)
+    if start is not None:
+        heights[:] = np.asarray(start, dtype=np.int64)
     end = makespan(plan, (t for t in timed if 0 <= t.step < len(plan.steps)))
     bad = _shape_error(plan, timed, robots)
     if bad:

@@ -1,0 +1,240 @@
+"""Dag rules in one process: the coordinator's revisions and the robots' graph execution, with
+robots in threads that move in real (short) time, die and join.
+
+The transport is a shared in-process bus; the coordinator is ticked as its node ticks it (leases,
+world sync, strays, revisions). What is checked is what the world did: the target heights, every
+step's block moved exactly once, no collision in the world's motions, and each cell's block
+operations in an order the plan's dependencies allow.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+from termes_ros.fleet.agent import Agent, GraphLink, LocalCoordinatorLink
+from termes_ros.fleet.coordinator import Coordinator, WorldRecord
+from termes_ros.fleet.driver import Pace, SimulatedDriver, local_world_link
+from termes_ros.fleet.graph_robot import Board, Count, WorldView
+from termes_ros.fleet.graph_run import Phase
+from termes_ros.fleet.observer import BLOCK_KINDS, BodyObserver, RuleObserver
+from termes_ros.fleet.status import ClaimStatus, RobotMode
+from termes_ros.fleet.world import World
+from termes_ros.planning.dag import dag_predecessors
+from termes_ros.planning.plan import plan_id
+from termes_ros.planning.planner import make_plan
+from termes_ros.planning.reschedule import schedule_rest
+from termes_ros.planning.schedule import DAG
+from termes_ros.planning.structure import load_structure
+
+CASTLE = make_plan(load_structure('castle'), tree='rays')
+PACE = Pace(move_seconds=0.003, pickup_seconds=0.003, drop_seconds=0.003)
+DEADLINE = 60.0
+
+
+class _Dead(BaseException):
+    """Raised in a killed robot's thread: it stops where it is, its body stays."""
+
+
+class _KillableLink:
+    """A world link that serializes access to the shared world and dies on demand."""
+
+    def __init__(self, team: 'Team', robot_id: str) -> None:
+        self._team = team
+        self._act = local_world_link(team.world, robot_id, team.plan_id)
+        self.dead = False
+
+    def __call__(self, *args, **kwargs):
+        if self.dead:
+            raise _Dead()
+        with self._team.lock:
+            return self._act(*args, **kwargs)
+
+
+class Team:
+    """A coordinator, a world with bodies and robots in threads, on an in-process bus."""
+
+    def __init__(self, plan, robots: int, lease: float = 0.6) -> None:
+        self.plan, self.plan_id = plan, plan_id(plan)
+        self.lock = threading.RLock()
+        self.world = World(*plan.shape, plan.entries)
+        self.world.adopt_plan(self.plan_id, plan.steps)
+        self.coordinator = Coordinator(lease_seconds=lease, world=self._record,
+                                       gather_seconds=0.5)
+        assert self.coordinator.load_plan(plan, robots, DAG).accepted
+        self.boards: list[Board] = []
+        self.agents: dict[str, Agent] = {}
+        self.links: dict[str, _KillableLink] = {}
+        self.threads: list[threading.Thread] = []
+        self.revisions = []
+        self._stop = False
+        for i in range(robots):
+            self.add_robot(f'robot{i + 1}')
+
+    def _record(self) -> WorldRecord:
+        w = self.world
+        busy = frozenset(r for r, b in w.robots.items() if b.cell is not None or b.carrying)
+        return WorldRecord(w.plan_id, dict(w.done_by), w.heights.tolist(), busy, w.accepted)
+
+    def _view(self) -> WorldView:
+        with self.lock:
+            return WorldView(self.world.heights.copy(), frozenset(self.world.entries),
+                             frozenset(b.cell for b in self.world.robots.values()
+                                       if b.cell is not None))
+
+    def _publish(self, count: Count) -> None:
+        with self.lock:
+            self.coordinator.counted(count.robot_id, count.epoch, count.number, count.done,
+                                     count.stopped, count.stranded, count.world_actions)
+        for board in self.boards:
+            board.heard_count(count)
+
+    def add_robot(self, robot_id: str) -> None:
+        board = Board()
+        self.boards.append(board)
+        if self.revisions:
+            board.heard_revision(self.revisions[-1])
+        link = _KillableLink(self, robot_id)
+        team = self
+
+        class Link(LocalCoordinatorLink):
+            def register(self, plan, resuming):
+                with team.lock:
+                    return super().register(plan, resuming)
+
+            def claim(self, *args):
+                with team.lock:
+                    return super().claim(*args)
+
+        agent = Agent(Link(self.coordinator, robot_id), SimulatedDriver(link, PACE),
+                      lambda state: None, sleep=lambda s: time.sleep(min(s, 0.05)),
+                      graph=GraphLink(robot_id, board, self._publish, self._view,
+                                      {self.plan_id: self.plan}.get))
+        self.agents[robot_id], self.links[robot_id] = agent, link
+        thread = threading.Thread(target=self._run, args=(agent,), daemon=True)
+        self.threads.append(thread)
+        thread.start()
+
+    def _run(self, agent: Agent) -> None:
+        try:
+            agent.run(lambda: self._stop)
+        except _Dead:
+            pass
+
+    def kill(self, robot_id: str) -> None:
+        self.links[robot_id].dead = True
+
+    def tick(self) -> None:
+        """What the coordinator node does every tick, with the revision cut inline."""
+        c = self.coordinator
+        with self.lock:
+            for rid, agent in self.agents.items():
+                if not self.links[rid].dead and agent.session:
+                    c.heartbeat(rid, agent.session)
+            for rid in c.expire_leases(lambda: None):
+                self.world.retire(rid)
+            c.sync_with_world()
+            for rid in c.strays():
+                self.world.retire(rid)
+            job = c.revision_job()
+        if job is not None:
+            parts = schedule_rest(job.plan, job.done, job.heights, len(job.robots))
+            with self.lock:
+                c.adopt_revision(job.robots, parts)
+        revision = c.graph.revision
+        if not self.revisions or revision != self.revisions[-1]:
+            self.revisions.append(revision)
+            for board in self.boards:
+                board.heard_revision(revision)
+
+    def run_until(self, done, deadline: float = DEADLINE) -> None:
+        end = time.monotonic() + deadline
+        while not done() and time.monotonic() < end:
+            self.tick()
+            time.sleep(0.01)
+
+    def finish(self) -> None:
+        self.run_until(lambda: self.coordinator.finished)
+        self.run_until(lambda: all(a.state.mode in (RobotMode.FINISHED, RobotMode.FAILED)
+                                   or self.links[rid].dead
+                                   for rid, a in self.agents.items()), 5.0)
+        self._stop = True
+        for thread in self.threads:
+            thread.join(timeout=5)
+
+    def check_world(self) -> None:
+        """The world reached the target with every step done once, no collision seen and the
+        dag order kept."""
+        w = self.world
+        assert self.coordinator.finished
+        assert w.heights.tolist() == self.plan.target
+        assert sorted(w.done_by) == list(range(len(self.plan.steps)))
+        bodies = BodyObserver()
+        rules = RuleObserver(DAG, len(self.plan.steps), [0] * len(self.plan.steps),
+                             dag_predecessors(self.plan), [s.cell for s in self.plan.steps])
+        for m in w.motions:
+            bodies.record(m)
+            if m.kind in BLOCK_KINDS and m.dst is not None:
+                rules.record_block_operation(m.dst, m.start)
+        assert bodies.report().total == 0, bodies.report()
+        assert rules.rule_violations() == []
+
+
+def test_a_team_runs_the_schedule_without_claims_or_refusals():
+    team = Team(CASTLE, 3)
+    team.finish()
+    team.check_world()
+    assert team.world.refused == 0
+    running = [r for r in team.revisions if r.phase == Phase.RUNNING]
+    assert len(running) == 1 and running[0].robots == ('robot1', 'robot2', 'robot3')
+    assert all(a.state.mode == RobotMode.FINISHED for a in team.agents.values())
+    assert team.coordinator.progress().bodies and team.coordinator.progress().revisions == 1
+
+
+@pytest.mark.parametrize('robots', [3, 5])
+def test_a_robot_that_dies_mid_build_has_its_steps_rescheduled(robots):
+    team = Team(CASTLE, robots)
+    team.run_until(lambda: len(team.world.done_by) >= 15)
+    team.kill('robot2')
+    team.finish()
+    team.check_world()
+    last = [r for r in team.revisions if r.phase == Phase.RUNNING][-1]
+    assert 'robot2' not in last.robots and len(last.robots) == robots - 1
+    assert any(r.phase == Phase.DRAINING and 'robot2' in r.gone for r in team.revisions)
+
+
+def test_a_robot_that_joins_gets_a_share_of_the_steps_left():
+    team = Team(CASTLE, 2)
+    team.run_until(lambda: len(team.world.done_by) >= 10)
+    team.add_robot('robot9')
+    team.finish()
+    team.check_world()
+    last = [r for r in team.revisions if r.phase == Phase.RUNNING][-1]
+    assert 'robot9' in last.robots
+    assert team.world.done_by and 'robot9' in set(team.world.done_by.values())
+
+
+def test_no_revision_is_cut_from_a_world_older_than_the_robots_last_action():
+    coordinator = Coordinator(world=lambda: record, gather_seconds=0.0)
+    coordinator.load_plan(CASTLE, 1, DAG)
+    coordinator.register('r1')
+    record = WorldRecord(plan_id(CASTLE), {}, [[0] * CASTLE.shape[1]] * CASTLE.shape[0],
+                         frozenset(), actions=5)
+    coordinator.graph.world_mark = 6
+    assert coordinator.revision_job() is None
+    record = WorldRecord(record.plan_id, {}, record.heights, frozenset({'r1'}), actions=6)
+    assert coordinator.revision_job() is None  # a robot is still on the grid
+    record = WorldRecord(record.plan_id, {}, record.heights, frozenset(), actions=6)
+    job = coordinator.revision_job()
+    assert job is not None and job.robots == ('r1',) and job.done == frozenset()
+    assert coordinator.revision_job() is None  # one cut at a time
+
+
+def test_dag_rules_hand_out_no_steps():
+    coordinator = Coordinator()
+    coordinator.load_plan(CASTLE, 1, DAG)
+    session = coordinator.register('r1').session
+    claim = coordinator.claim('r1', session, 1)
+    assert claim.status == ClaimStatus.WAIT and 'nothing is claimed' in claim.reason
