@@ -21,7 +21,7 @@ planner:
     pad: -1
     # Robot count the batches are cut for, and the rules the coordinator enforces (paper, dag).
     robots: 3
-    rules: paper
+    rules: dag
     # Plan the structure above at start-up (false: only Build action goals make plans).
     plan_at_start: true
 

@@ -100,7 +100,7 @@ def central() -> list[Any]:
                               description='structure file or built-in name'),
         DeclareLaunchArgument('robots', default_value='3',
                               description='robot count the planner cuts batches for'),
-        DeclareLaunchArgument('rules', default_value='paper',
+        DeclareLaunchArgument('rules', default_value='dag',
                               description='synchronization rules: paper or dag'),
         *common_arguments(), environment(), OpaqueFunction(function=_central),
     ]

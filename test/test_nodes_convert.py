@@ -9,13 +9,17 @@ from termes_msgs.msg import Assignment as AssignmentMsg, PlanProgress, RobotStat
 
 from termes_ros.fleet.agent import AgentState
 from termes_ros.fleet.coordinator import Assignment, Coordinator
+from termes_ros.fleet.graph_robot import Count
+from termes_ros.fleet.graph_run import Phase, Revision
 from termes_ros.fleet.status import BuildState, ClaimStatus, RobotMode
 from termes_ros.nodes.convert import (assignment_msg, assignment_of, BUILD_STATE_CODES,
-                                      decode, duration_msg, MODE_CODES, plan_msg, progress_msg,
-                                      progress_of, robot_state_msg, rules_of, RULES_CODES,
+                                      count_msg, count_of, decode, duration_msg, MODE_CODES,
+                                      plan_msg, progress_msg, progress_of, revision_msg,
+                                      revision_of, robot_state_msg, rules_of, RULES_CODES,
                                       seconds_of, STATUS_CODES, step_id_of, time_msg)
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.planner import make_plan
+from termes_ros.planning.reschedule import schedule_rest
 from termes_ros.planning.schedule import RULES
 
 PLAN = make_plan([[2, 1], [0, 3]])
@@ -86,18 +90,43 @@ def test_progress_survives_the_message():
     msg = progress_msg(before)
     assert msg.rules == PlanProgress.RULES_NONE and seconds_of(msg.eta) < 0
     assert progress_of(msg) == before
-    assert coord.load_plan(PLAN, 1, 'dag').accepted
+    assert coord.load_plan(PLAN, 1, 'paper').accepted
     session = coord.register('r1').session
     step = coord.claim('r1', session, 1).step
     now[0] += 1.5
     assert coord.report('r1', session, 2, step.id, True).accepted
     during = coord.progress()
-    assert during.eta_seconds > 0 and during.rules == 'dag'
+    assert during.eta_seconds > 0 and during.rules == 'paper' and not during.bodies
     again = progress_of(progress_msg(during))
     assert again.elapsed_seconds == pytest.approx(during.elapsed_seconds)
     assert again.eta_seconds == pytest.approx(during.eta_seconds)
     assert (replace(again, elapsed_seconds=0.0, eta_seconds=0.0)
             == replace(during, elapsed_seconds=0.0, eta_seconds=0.0))
+
+
+def test_a_dag_build_says_robots_have_bodies_and_counts_revisions():
+    coord = Coordinator(gather_seconds=0.0, world=lambda: None, clock=lambda: 5.0)
+    assert coord.load_plan(PLAN, 1, 'dag').accepted
+    coord.register('r1')
+    parts = schedule_rest(PLAN, set(), [[0] * PLAN.shape[1]] * PLAN.shape[0], 1)
+    coord.adopt_revision(('r1',), parts)
+    progress = coord.progress()
+    assert progress.bodies and progress.revisions == 1 and progress.rules == 'dag'
+    assert progress_of(progress_msg(progress)) == progress
+
+
+def test_a_revision_survives_the_message_and_a_bad_one_is_refused():
+    parts = schedule_rest(PLAN, set(), [[0] * PLAN.shape[1]] * PLAN.shape[0], 2)
+    revision = Revision('p1', 'e1', 0, Phase.RUNNING, ('a', 'b'), parts)
+    msg = revision_msg(revision)
+    assert revision_of(msg, len(PLAN.steps)) == revision
+    msg.parts[0].wait_slot = [7] * len(msg.parts[0].wait_slot)
+    with pytest.raises(TermesInputError, match='slot'):
+        revision_of(msg, len(PLAN.steps))
+    with pytest.raises(TermesInputError, match='step id'):
+        revision_of(revision_msg(revision), 1)
+    count = Count('a', 'e1', 0, 5, True, False, 42)
+    assert count_of(count_msg(count)) == count
 
 
 def test_robot_states_mark_missing_steps():

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import importlib
 
-BENCHES = ('trees', 'search', 'table1', 'table2', 'team', 'faults', 'execution', 'site', 'peers',
-           'scale')
+BENCHES = ('trees', 'search', 'table1', 'table2', 'team', 'faults', 'execution', 'live', 'site',
+           'peers', 'scale')
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -25,7 +25,7 @@ from termes_ros.cli.team import build_progress, format_summary
 from termes_ros.cli.team_run import build_settled, fill_summary, TeamSummary
 from termes_ros.fleet.deployment import central_nodes
 from termes_ros.fleet.status import BuildState
-from termes_ros.planning.schedule import RULES
+from termes_ros.planning.schedule import DAG, RULES
 from termes_ros.planning.structure import load_structure
 
 ROBOT_STATE_TYPE = 'termes_msgs/msg/RobotState'
@@ -119,8 +119,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help='structure file or built-in name (default: castle)')
     parser.add_argument('--robots', type=int, default=3,
                         help='robot count the planner cuts batches for (default: 3)')
-    parser.add_argument('--rules', choices=RULES, default='paper',
-                        help='synchronization rules (default: paper)')
+    parser.add_argument('--rules', choices=RULES, default=DAG,
+                        help='synchronization rules (default: %(default)s)')
     add_host_arguments(parser)
     parser.add_argument('--summary-json', default='',
                         help='also write the summary as JSON here once the build is finished')

@@ -45,6 +45,9 @@ class TeamOptions:
     move_seconds: float = 0.0
     pickup_seconds: float = 0.0
     drop_seconds: float = 0.0
+    speed_factors: tuple[float, ...] = ()
+    pause_probability: float = 0.0
+    pause_seconds: float = 0.0
     timeout: float = 600.0
     log_dir: Optional[str] = None
 
@@ -100,11 +103,15 @@ def node_commands(opts: TeamOptions) -> dict[str, list[str]]:
                                    f'search_flips:={opts.search_flips}',
                                    f'robots:={opts.robots}', f'rules:={opts.rules}')}
     for i in range(1, opts.robots + 1):
+        speed = opts.speed_factors[i - 1] if i <= len(opts.speed_factors) else 1.0
         out[f'robot{i}'] = node_command('agent', f'robot_id:=robot{i}',
                                         f'move_seconds:={float(opts.move_seconds)}',
                                         f'pickup_seconds:={float(opts.pickup_seconds)}',
                                         f'drop_seconds:={float(opts.drop_seconds)}',
-                                        ns=f'robot{i}')
+                                        f'speed_factor:={float(speed)}',
+                                        f'pause_probability:={float(opts.pause_probability)}',
+                                        f'pause_seconds:={float(opts.pause_seconds)}',
+                                        f'pace_seed:={i}', ns=f'robot{i}')
     return out
 
 

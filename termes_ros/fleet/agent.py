@@ -187,6 +187,12 @@ class Agent:
             return False
         key = (revision.epoch, revision.number)
         plan = graph.plan_of(revision.plan_id)
+        if (revision.phase == Phase.DRAINING and graph.robot_id in revision.robots
+                and key != self._last_run):
+            # drained before it began (the running revision was never heard): say so, or the
+            # coordinator would wait for this member forever
+            self._last_run = key
+            graph.publish(Count(graph.robot_id, revision.epoch, revision.number, 0, True))
         if (revision.phase != Phase.RUNNING or graph.robot_id not in revision.robots
                 or key == self._last_run or plan is None):
             why = {Phase.GATHERING: 'the coordinator gathers robots for the first revision',

@@ -60,7 +60,7 @@ class PlannerNode(Node):
         self._short_trips = common.declare(self, 'short_trips', defaults.short_trips,
                                            'shortest ways over the cells no step builds on')
         robots = common.declare(self, 'robots', 3, 'robot count the batches are cut for')
-        rules = common.declare(self, 'rules', 'paper', 'synchronization rules: paper or dag')
+        rules = common.declare(self, 'rules', 'dag', 'synchronization rules: paper or dag')
         at_start = common.declare(self, 'plan_at_start', True,
                                   'plan the structure above at start-up (false: only Build goals)')
         if rules not in RULES:
