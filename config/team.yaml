@@ -41,6 +41,8 @@ coordinator:
     # File holding the admin token for reset ("": the TERMES_ADMIN_TOKEN environment variable).
     admin_token_file: ""
     diagnostics_rate: 1.0
+    # Dag rules: longest wait for the planned team before the first schedule revision, seconds.
+    gather_seconds: 5.0
 
 world:
   ros__parameters:

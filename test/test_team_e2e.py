@@ -14,6 +14,7 @@ import pytest
 
 from termes_ros.cli.team_run import run_team, TeamOptions
 from termes_ros.planning.planner import make_plan
+from termes_ros.planning.reschedule import schedule_rest
 from termes_ros.planning.structure import load_structure, random_structure, save_structure
 
 pytestmark = pytest.mark.usefixtures('forked_nodes')
@@ -44,20 +45,30 @@ def test_three_robots_build_the_castle(ros_env, tmp_path, rules):
     assert summary.batches < summary.steps_total
 
 
-@pytest.mark.parametrize('rules', ['paper', 'dag'])
-def test_three_robots_build_a_random_15x15(ros_env, tmp_path, rules):
+def test_three_robots_build_a_random_15x15_under_paper_rules(ros_env, tmp_path):
     path = tmp_path / 'random15.txt'
     save_structure(random_structure(15, 15, 8, 0.3, np.random.default_rng(7)), path)
     # on mst (1507 steps; the team default, rays, makes 3003): a long build, kept to a length
     # the suite can afford on a loaded machine
-    _build(ros_env, str(path), 3, rules, tmp_path, tree='mst')
+    _build(ros_env, str(path), 3, 'paper', tmp_path, tree='mst')
+
+
+def test_three_robots_build_a_random_10x10_under_dag_rules(ros_env, tmp_path):
+    """Dag rules pay one world request per action (about 40000 for the 15x15 above, some
+    minutes on a loaded machine), so the suite's long dag build is a smaller random one."""
+    path = tmp_path / 'random10.txt'
+    save_structure(random_structure(10, 10, 5, 0.3, np.random.default_rng(7)), path)
+    _build(ros_env, str(path), 3, 'dag', tmp_path)
 
 
 @pytest.mark.parametrize('rules', ['paper', 'dag'])
 def test_one_robot_executes_the_sequential_plan(ros_env, tmp_path, rules):
+    """Paper rules: the plan's order; dag rules: the order of the one robot's schedule."""
     summary = _build(ros_env, 'castle', 1, rules, tmp_path)
     plan = make_plan(load_structure('castle'))
-    assert summary.executed_order == [s.id for s in plan.steps]
+    order = ([s.id for s in plan.steps] if rules == 'paper' else
+             list(schedule_rest(plan, set(), np.zeros(plan.shape, dtype=int), 1).parts[0].steps))
+    assert summary.executed_order == order
 
 
 def test_timed_robots_act_one_action_at_a_time(ros_env, tmp_path):

@@ -45,11 +45,11 @@ class TeamOptions:
     move_seconds: float = 0.0
     pickup_seconds: float = 0.0
     drop_seconds: float = 0.0
+    timeout: float = 600.0
+    log_dir: Optional[str] = None
     speed_factors: tuple[float, ...] = ()
     pause_probability: float = 0.0
     pause_seconds: float = 0.0
-    timeout: float = 600.0
-    log_dir: Optional[str] = None
 
 
 @dataclass

@@ -64,6 +64,9 @@ PLANS_HEARD = 8
 """Depth of the plan subscription: each planner's latched plan arrives, so a second one shows."""
 TICK_SECONDS = 0.1
 """Period of the housekeeping timer (leases, world sync); its lateness is the executor lag."""
+REPUBLISH_SECONDS = 5.0
+"""Period at which the revision in force is published again (dag rules): a revision is a large
+message, and an agent that missed it under load picks it up from the next copy."""
 
 
 class CoordinatorNode(Node):
@@ -110,6 +113,7 @@ class CoordinatorNode(Node):
         self._cutter = ThreadPoolExecutor(max_workers=1, thread_name_prefix='revision')
         self._cut: Optional[tuple[RevisionJob, ThreadFuture]] = None
         self._revision_key: Optional[tuple] = None
+        self._revision_sent = 0.0
         self._heights: Optional[list[list[int]]] = None
         self._world_plan = ''
         self._heights_as_of = 0.0
@@ -381,10 +385,12 @@ class CoordinatorNode(Node):
                     f'{len(job.robots)} robots, makespan {parts.makespan} units')
         revision = graph.revision
         key = (revision.plan_id, revision.epoch, revision.number, revision.phase, revision.gone)
-        if key != self._revision_key:
-            self._revision_key = key
+        now = time.monotonic()
+        if key != self._revision_key or now - self._revision_sent >= REPUBLISH_SECONDS:
+            if key != self._revision_key:
+                self._changed()
+            self._revision_key, self._revision_sent = key, now
             self._schedule_pub.publish(revision_msg(revision, self.get_clock().now().to_msg()))
-            self._changed()
 
     # -- housekeeping -------------------------------------------------------------------
 

@@ -90,9 +90,15 @@ def schedule_rest(plan: Plan, done: Collection[int], heights: Heights,
     for acts in graph.robots:
         steps: list[int] = []
         waits = []
+        covered: dict[int, int] = {}  # per other slot, the highest index waited for so far
         for k, act in enumerate(acts):
             if not steps or steps[-1] != ids[act.step]:
                 steps.append(ids[act.step])
-            waits.extend((k, slot, index) for slot, index in act.waits_for)
+            for slot, index in act.waits_for:
+                # the robot's actions run in order, so a wait no higher than one an earlier
+                # action of it had is released already
+                if index > covered.get(slot, -1):
+                    covered[slot] = index
+                    waits.append((k, slot, index))
         parts.append(RobotPart(tuple(steps), tuple(waits)))
     return RobotParts(tuple(parts), makespan(rest, timed))
