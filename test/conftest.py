@@ -21,7 +21,7 @@ from pathlib import Path
 import subprocess
 import sys
 import types
-from typing import Iterator
+from typing import Callable, Iterator
 
 import pytest
 
@@ -66,6 +66,13 @@ def ros_env(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> dict[str, str]:
     termes_msgs.
     """
     return _join_domain(monkeypatch, tmp_path / 'ros_log')
+
+
+@pytest.fixture
+def ros_domains(ros_env: dict[str, str]) -> Callable[[], int]:
+    """For a test that runs several graphs at once, beside the one of :func:`ros_env`: each
+    call returns one more domain id of the range, taken as ``ros_env`` takes its own."""
+    return lambda: _DOMAIN_BASE + next(_next_slot) % _DOMAIN_SLOTS
 
 
 @pytest.fixture(scope='module')

@@ -2,17 +2,21 @@
 "Stopping a node"): real processes, signalled while they start, while they run, an agent while
 it waits for a coordinator that does not exist and agents in the middle of a build with one.
 
-A node must exit with code 0 and print no traceback; ``termes team`` exits 130 ('termes:
-interrupted') with no traceback, and its nodes are gone by then.
+A node must exit with code 0 and print no traceback; so must ``termes team`` ('termes:
+interrupted'), its nodes gone by then, at any moment of a run: it is signalled at random moments
+of many short runs, which is how a signal that lands while rclpy converts a message (a
+RuntimeError traceback out of ``spin_once`` before signals were only recorded) shows up.
 """
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+import random
 import signal
 import subprocess
 import sys
+import threading
 import time
 from typing import Callable, Sequence
 
@@ -177,10 +181,73 @@ def test_termes_team_interrupted_stops_its_nodes_without_a_traceback(number, ros
     signalled = time.monotonic()
     termes.send_signal(number)
     output = termes.communicate(timeout=STOP_GRACE_SECONDS + EXIT_SECONDS)[0]
-    assert termes.returncode == 130, output
+    assert termes.returncode == 0, output
     assert 'termes: interrupted' in output and 'Traceback' not in output, output
     assert time.monotonic() - signalled < STOP_GRACE_SECONDS  # no node had to be killed
     assert not [pid for pid in nodes if os.path.exists(f'/proc/{pid}')]
     for log in log_dir.glob('*.log'):
         for word in WORDS_OF_A_CRASH:
             assert word not in log.read_text(), f'{log.name}:\n{log.read_text()}'
+
+
+RANDOM_STOPS = 20
+"""``termes team`` runs each stopped by a signal at a random moment of its build."""
+STOP_LANES = 2
+"""Runs at a time, each lane on a domain of its own."""
+STOP_AFTER = (0.5, 3.0)
+"""Seconds after its first robot registered at which a run is signalled: while its observer is
+busy converting robot states, world states and motions, and its nodes are busy building."""
+BUILDING = 'robot robot1 registered'
+
+
+def _stopped_team_run(number: int, wait: float, env: dict[str, str], logs: Path) -> str:
+    """Start a 1-robot castle team, send it ``number`` ``wait`` seconds into its build; what
+    went wrong ('' for a clean stop, 'finished' when the build ended first)."""
+    termes = subprocess.Popen(
+        [sys.executable, '-m', 'termes_ros.cli.main', 'team', 'castle', '--robots', '1',
+         '--move-seconds', '0.02', '--quiet', '--png', '', '--log-dir', str(logs),
+         '--domain-id', env['ROS_DOMAIN_ID']],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    coordinator_log = logs / 'coordinator.log'
+    deadline = time.monotonic() + 60.0
+    while termes.poll() is None and time.monotonic() < deadline and not (
+            coordinator_log.exists() and BUILDING in coordinator_log.read_text()):
+        time.sleep(0.02)
+    time.sleep(wait)
+    termes.send_signal(number)
+    try:
+        errors = termes.communicate(timeout=STOP_GRACE_SECONDS + EXIT_SECONDS)[1]
+    except subprocess.TimeoutExpired:
+        termes.kill()
+        errors = termes.communicate()[1]
+    texts = [errors] + [log.read_text() for log in sorted(logs.glob('*.log'))]
+    if termes.returncode != 0 or any(word in text for text in texts
+                                     for word in WORDS_OF_A_CRASH):
+        return f'{number.name} after {wait:.2f} s: exit code {termes.returncode}:\n' + \
+            '\n'.join(texts)
+    return '' if 'termes: interrupted' in errors else 'finished'
+
+
+@pytest.mark.slow  # 20 team starts
+def test_termes_team_stopped_at_random_moments_of_its_build_exits_cleanly_every_time(
+        ros_env, ros_domains, tmp_path):
+    pick = random.Random(14)
+    runs = [((signal.SIGTERM, signal.SIGINT)[i % 2], pick.uniform(*STOP_AFTER))
+            for i in range(RANDOM_STOPS)]
+    outcomes: list[str] = []
+
+    def lane(env: dict[str, str], share: list) -> None:
+        for i, (number, wait) in share:
+            outcomes.append(_stopped_team_run(number, wait, env, tmp_path / f'run{i}'))
+
+    lanes = [threading.Thread(target=lane, args=(
+        dict(ros_env, ROS_DOMAIN_ID=str(ros_domains()) if k else ros_env['ROS_DOMAIN_ID']),
+        list(enumerate(runs))[k::STOP_LANES])) for k in range(STOP_LANES)]
+    for thread in lanes:
+        thread.start()
+    for thread in lanes:
+        thread.join()
+    failures = [o for o in outcomes if o not in ('', 'finished')]
+    assert not failures, f'{len(failures)} of {RANDOM_STOPS} stops failed; the first:\n' + \
+        failures[0]
+    assert outcomes.count('') >= RANDOM_STOPS // 2, outcomes  # most landed in the build

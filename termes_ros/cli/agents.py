@@ -18,6 +18,7 @@ import time
 from typing import Optional
 
 from termes_ros.cli.host import add_host_arguments, exit_report, POLL_SECONDS, running_nodes
+from termes_ros.cli.processes import spin_once
 from termes_ros.fleet.deployment import (agent_nodes, robot_ids, UNREACHABLE_LOG_SECONDS,
                                          unreachable_message)
 from termes_ros.planning.errors import TermesInputError
@@ -64,7 +65,7 @@ def _run(args: argparse.Namespace) -> int:
         seen = warned = time.monotonic()
         ended: Optional[float] = None
         while True:
-            executor.spin_once(timeout_sec=POLL_SECONDS)
+            spin_once(executor, POLL_SECONDS)
             error = exit_report(processes)
             if error:
                 print(f'termes agents: {error}', flush=True)

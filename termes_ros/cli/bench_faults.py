@@ -29,7 +29,8 @@ import tempfile
 import time
 
 from termes_ros.cli.options import add_run_arguments, add_team_tree_argument
-from termes_ros.cli.processes import observed_team, ros_environment, spin_until, TeamProcesses
+from termes_ros.cli.processes import (observed_team, ros_environment, spin_once, spin_until,
+                                      TeamProcesses)
 from termes_ros.cli.team_run import node_commands, run_team, TeamOptions
 from termes_ros.fleet.status import BuildState
 from termes_ros.planning.errors import TermesInputError
@@ -167,7 +168,7 @@ def _drive(opts: TeamOptions, observer, executor, team: TeamProcesses, faults: l
     waiting = list(faults)
     timeline: list[tuple[float, Fault]] = []
     while True:
-        executor.spin_once(timeout_sec=0.05)
+        spin_once(executor, 0.05)
         now = time.monotonic()
         progress = observer.progress
         share = (progress.steps_done / progress.steps_total

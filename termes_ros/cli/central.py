@@ -20,7 +20,7 @@ from pathlib import Path
 import time
 
 from termes_ros.cli.host import add_host_arguments, exit_report, POLL_SECONDS, running_nodes
-from termes_ros.cli.processes import spin_until
+from termes_ros.cli.processes import spin_once, spin_until
 from termes_ros.cli.team import build_progress, format_summary
 from termes_ros.cli.team_run import build_settled, fill_summary, TeamSummary
 from termes_ros.fleet.deployment import central_nodes
@@ -87,7 +87,7 @@ def _run(args: argparse.Namespace) -> int:
         started = last_follow = time.monotonic()
         try:
             while True:
-                executor.spin_once(timeout_sec=POLL_SECONDS)
+                spin_once(executor, POLL_SECONDS)
                 if time.monotonic() - last_follow >= FOLLOW_SECONDS:
                     follow_robots(observer)
                     last_follow = time.monotonic()

@@ -107,12 +107,24 @@ class TeamProcesses:
         stop_processes(self._all)
 
 
+def spin_once(executor: Any, timeout_sec: float) -> None:
+    """One ``spin_once`` of an :func:`observed_team` executor, then KeyboardInterrupt if a stop
+    signal came meanwhile: the signal is only recorded while rclpy runs (an exception raised
+    inside it, while it converts a message, comes out as a RuntimeError traceback), and is
+    acted on here, between two spins."""
+    from termes_ros.nodes import signals
+    executor.spin_once(timeout_sec=timeout_sec)
+    if signals.received():
+        raise KeyboardInterrupt
+
+
 def spin_until(executor: Any, done: Callable[[], bool], seconds: float = 5.0) -> bool:
-    """Spin ``executor`` until ``done()`` holds after a spin, at most ``seconds``; whether it
-    held (a run's last states arriving after the build is reported finished)."""
+    """Spin ``executor`` (:func:`spin_once`) until ``done()`` holds after a spin, at most
+    ``seconds``; whether it held (a run's last states arriving after the build is reported
+    finished)."""
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
+        spin_once(executor, 0.05)
         if done():
             return True
     return False
@@ -125,12 +137,14 @@ def observed_team(robot_ids: Sequence[str], env: dict[str, str]
     ``robot_ids`` in an rclpy context of its own, this process first joining the localhost-only
     domain of ``env`` (from :func:`ros_environment`); all shut down on exit.
 
-    Meanwhile SIGTERM counts as Ctrl-C (KeyboardInterrupt), and rclpy installs no signal
-    handlers: a signal interrupts the caller, which stops its nodes, and never shuts the
-    observer's context down under a spin (ExternalShutdownException)."""
+    Meanwhile SIGINT and SIGTERM are only recorded, and rclpy installs no signal handlers: the
+    caller spins with :func:`spin_once`, which raises KeyboardInterrupt between two spins, so a
+    signal interrupts the caller, which stops its nodes, and never lands inside rclpy nor shuts
+    the observer's context down under a spin."""
     os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
-    from termes_ros.nodes.signals import interrupt
-    previous = signal.signal(signal.SIGTERM, interrupt)
+    from termes_ros.nodes import signals
+    previous = {number: signal.getsignal(number) for number in signals.STOP_SIGNALS}
+    signals.record_signals()
     try:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
@@ -149,4 +163,5 @@ def observed_team(robot_ids: Sequence[str], env: dict[str, str]
             observer.destroy_node()
             rclpy.try_shutdown(context=context)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for number, handler in previous.items():
+            signal.signal(number, handler)

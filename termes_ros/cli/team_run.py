@@ -15,8 +15,8 @@ import tempfile
 import time
 from typing import Callable, Optional
 
-from termes_ros.cli.processes import (node_command, observed_team, ros_environment, spin_until,
-                                      TeamProcesses)
+from termes_ros.cli.processes import (node_command, observed_team, ros_environment, spin_once,
+                                      spin_until, TeamProcesses)
 from termes_ros.fleet.status import BuildState
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.planner import PlannerOptions, tree_for_team
@@ -140,7 +140,7 @@ def _watch(opts: TeamOptions, observer, executor, team: TeamProcesses, start: fl
            log_dir: Path, on_progress) -> str:
     """Spin until the coordinator reports the build finished; '' or what went wrong."""
     while True:
-        executor.spin_once(timeout_sec=0.1)
+        spin_once(executor, 0.1)
         if observer.progress is not None:
             on_progress(observer.progress)
             if observer.progress.state == BuildState.FINISHED:

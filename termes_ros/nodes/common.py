@@ -17,6 +17,7 @@ from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -48,8 +49,11 @@ _BAD_REQUEST = (TermesInputError, ValueError, TypeError, KeyError, IndexError, O
 """What a malformed request can make a handler raise."""
 
 SHUTDOWN_RACE = (rclpy_implementation.RCLError, InvalidHandle)
-"""What rclpy raises in a thread whose context was shut down (by a signal) under it: an orderly
-end once :func:`rclpy.ok` is False."""
+"""What rclpy raises in a thread (an agent's worker) whose node or context the main thread's
+clean-up destroyed under it: an orderly end once the node is stopping."""
+
+SPIN_TIMEOUT_SECONDS = 0.1
+"""Longest wait of one ``spin_once`` of a node, so a stop signal is seen that soon."""
 
 ROBOT_STATE_DEPTH = 10000
 """History kept per robot state topic, so an observer that starts late or lags misses nothing
@@ -193,37 +197,36 @@ def guarded(handler: Callable) -> Callable:
 
 
 def run(make_node: Callable[[], Node], args: Optional[list[str]] = None) -> int:
-    """Create the node and spin it on a SingleThreadedExecutor until shutdown (the Jazzy idiom);
-    returns an exit code. Every node is written for one thread: Jazzy's MultiThreadedExecutor
-    also busy-loops while a task waits for a free worker (ros2/rclpy#1547).
+    """Create the node and spin it on a SingleThreadedExecutor until a stop signal (the Jazzy
+    idiom, one ``spin_once`` at a time); returns an exit code. Every node is written for one
+    thread: Jazzy's MultiThreadedExecutor also busy-loops while a task waits for a free worker
+    (ros2/rclpy#1547).
 
     SIGINT and SIGTERM stop the node with exit code 0 (:mod:`termes_ros.nodes.signals`),
-    whenever they come: an rclpy error raised because the signal shut the context down under
-    the executor (``failed to initialize wait set``, an invalid handle) is that orderly end,
-    not a failure. Bad input (TermesInputError while building the node) is logged as one line,
-    exit code 2.
+    whenever they come. rclpy installs no signal handlers (nothing shuts the context down under
+    the executor); while the node is built a signal raises KeyboardInterrupt, and once it spins
+    a signal is only recorded and the loop ends before the next ``spin_once`` (at most
+    :data:`SPIN_TIMEOUT_SECONDS` later), so it never lands inside rclpy. Bad input
+    (TermesInputError while building the node) is logged as one line, exit code 2.
     """
     signals.interrupt_on_signals()
     node = None
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = make_node()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        if not signals.received():  # a signal whose KeyboardInterrupt was caught on the way
-            executor.spin()
+        signals.record_signals()
+        while not signals.received():  # also a signal whose KeyboardInterrupt was caught
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_SECONDS)
     except TermesInputError as exc:
         print(f'termes: error: {exc}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except SHUTDOWN_RACE:
-        if rclpy.ok():
-            raise
     finally:
         signals.ignore_signals()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        signals.ignore_signals()  # try_shutdown put back the handlers rclpy.init found
     return 0

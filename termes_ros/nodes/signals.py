@@ -5,9 +5,12 @@ termes_ros.nodes.NAME`` or the console script ``NAME``) until :func:`interrupt_o
 both signals end the process at once with exit code 0 (nothing runs yet that needs stopping;
 an exception could be lost in an import's bare ``except:``). Before the package's first line,
 Python's own handling applies: a signal in the first tenth of a second of a start is not ours.
-From then on both raise KeyboardInterrupt in the main thread (rclpy's own handlers, which
-:func:`rclpy.init` installs on top, also shut the context down and wake the executor); once the
-node is stopping, :func:`ignore_signals` makes further signals wait for the clean-up to end.
+While the node is built both raise KeyboardInterrupt in the main thread (nothing spins yet);
+once it spins, :func:`record_signals` makes them only record the signal, and the spin loop
+(``common.run``) checks :func:`received` between two ``spin_once`` calls: a signal never
+raises inside rclpy (an exception raised while rclpy converts a message comes out of
+``take_message`` as a RuntimeError, a traceback). Once the node is stopping,
+:func:`ignore_signals` makes further signals wait for the clean-up to end.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ def starts_a_node(program: str, package_path: Sequence[str]) -> bool:
 
 
 _received: list[int] = []
-"""The stop signals :func:`interrupt` received."""
+"""The stop signals :func:`interrupt` and :func:`record` received."""
 
 
 def _exit_now(signum: int, frame: Optional[FrameType]) -> None:
@@ -47,9 +50,15 @@ def interrupt(signum: int, frame: Optional[FrameType]) -> None:
     raise KeyboardInterrupt
 
 
+def record(signum: int, frame: Optional[FrameType]) -> None:
+    """A signal handler that only remembers the signal for :func:`received` (safe wherever
+    the main thread is, inside rclpy included)."""
+    _received.append(signum)
+
+
 def received() -> bool:
-    """Whether :func:`interrupt` received a signal (even one whose KeyboardInterrupt some
-    code caught)."""
+    """Whether :func:`interrupt` or :func:`record` received a signal (even one whose
+    KeyboardInterrupt some code caught)."""
     return bool(_received)
 
 
@@ -64,6 +73,13 @@ def interrupt_on_signals() -> None:
     its handlers to these)."""
     for number in STOP_SIGNALS:
         signal.signal(number, interrupt)
+
+
+def record_signals() -> None:
+    """SIGINT and SIGTERM only :func:`record` (while a loop that checks :func:`received`
+    between two spins runs)."""
+    for number in STOP_SIGNALS:
+        signal.signal(number, record)
 
 
 def ignore_signals() -> None:
