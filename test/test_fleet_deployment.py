@@ -25,6 +25,11 @@ def test_central_nodes_start_the_world_first_and_plan_with_the_options():
     assert specs[2].parameters == {'structure': 'castle', 'robots': 4, 'rules': 'dag'}
 
 
+def test_central_nodes_leave_the_world_to_the_agents_host_when_asked():
+    specs = central_nodes('castle', 3, 'paper', world=False)
+    assert [s.executable for s in specs] == ['coordinator', 'planner']
+
+
 def test_each_agent_runs_in_the_namespace_of_its_robot_id():
     specs = agent_nodes(['robot4', 'robot5'])
     assert [(s.label, s.executable, s.namespace, dict(s.parameters)) for s in specs] == [

@@ -1,7 +1,8 @@
 """``termes agents``: run the agents of one robot host, each in namespace ``/<robot_id>``.
 
 ``termes agents --robots robot4,robot5`` (or ``--count N --prefix robot --first 4``) starts one
-agent process per robot id, as ``agents.launch.py`` does (same parameters), for the central nodes
+agent process per robot id, as ``agents.launch.py`` does (same parameters), and with
+``--world`` the world node too (for ``termes central --no-world``), for the central nodes
 on this or another host (``termes central``; docs/fleet.md). DDS discovery: ``--domain-id``,
 ``--discovery-range``, ``--static-peers``, each defaulting to the environment's value, the range to
 LOCALHOST when the environment has none. Prints when each robot registers with the coordinator and
@@ -19,7 +20,7 @@ from typing import Optional
 
 from termes_ros.cli.host import add_host_arguments, exit_report, POLL_SECONDS, running_nodes
 from termes_ros.fleet.deployment import (agent_nodes, robot_ids, UNREACHABLE_LOG_SECONDS,
-                                         unreachable_message)
+                                         unreachable_message, WORLD)
 from termes_ros.planning.errors import TermesInputError
 
 LINGER_SECONDS = 5.0
@@ -57,7 +58,9 @@ def _run(args: argparse.Namespace) -> int:
     from termes_ros.nodes.common import HEARTBEAT_SERVICE
 
     ids = _ids(args)
-    with running_nodes(agent_nodes(ids), args, f'termes agents: {", ".join(ids)}', ids) as (
+    specs = ([WORLD] if args.world else []) + agent_nodes(ids)
+    what = ('the world, ' if args.world else '') + ', '.join(ids)
+    with running_nodes(specs, args, f'termes agents: {what}', ids) as (
             processes, observer, executor):
         coordinator = observer.create_client(Heartbeat, HEARTBEAT_SERVICE)
         told: dict[str, set[str]] = {rid: set() for rid in ids}
@@ -99,5 +102,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument('--prefix', help='robot id prefix with --count (default: robot)')
     parser.add_argument('--first', type=int,
                         help='number of the first robot id with --count (default: 1)')
+    parser.add_argument('--world', action='store_true',
+                        help='also run the world node here (termes central --no-world), so '
+                        'that the simulated physics does not cross the network')
     add_host_arguments(parser)
     parser.set_defaults(func=_run)

@@ -6,7 +6,7 @@ import argparse
 import importlib
 
 BENCHES = ('trees', 'search', 'table1', 'table2', 'team', 'faults', 'execution', 'site', 'peers',
-           'scale')
+           'scale', 'latency')
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

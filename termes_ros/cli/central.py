@@ -1,7 +1,8 @@
 """``termes central``: run a fleet's central nodes (world, coordinator, planner) on this host.
 
-``termes central [--structure S] [--robots K] [--rules R]`` starts the world, the coordinator
-and the planner as processes, as ``central.launch.py`` does (same parameters), for agents on
+``termes central [--structure S] [--robots K] [--rules R] [--no-world]`` starts the world
+(unless ``--no-world``: then ``termes agents --world`` runs it), the coordinator and the planner
+as processes, as ``central.launch.py`` does (same parameters), for agents on
 this or other hosts (``termes agents``; docs/fleet.md). DDS discovery: ``--domain-id``,
 ``--discovery-range``, ``--static-peers``, each defaulting to the environment's value, the
 range to LOCALHOST when the environment has none. It shows the progress, follows every robot
@@ -79,10 +80,11 @@ def _run(args: argparse.Namespace) -> int:
     from rclpy.executors import ExternalShutdownException
 
     load_structure(args.structure)
-    specs = central_nodes(args.structure, args.robots, args.rules)
+    specs = central_nodes(args.structure, args.robots, args.rules, not args.no_world)
     show = build_progress() if not args.quiet else (lambda p: None)
     summary = None
-    with running_nodes(specs, args, 'termes central: world, coordinator, planner') as (
+    what = ('' if args.no_world else 'world, ') + 'coordinator, planner'
+    with running_nodes(specs, args, f'termes central: {what}') as (
             processes, observer, executor):
         started = last_follow = time.monotonic()
         try:
@@ -121,6 +123,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help='robot count the planner cuts batches for (default: 3)')
     parser.add_argument('--rules', choices=RULES, default='paper',
                         help='synchronization rules (default: paper)')
+    parser.add_argument('--no-world', action='store_true',
+                        help='leave the world node out: it runs with the agents '
+                        '(termes agents --world)')
     add_host_arguments(parser)
     parser.add_argument('--summary-json', default='',
                         help='also write the summary as JSON here once the build is finished')

@@ -47,9 +47,16 @@ class NodeSpec:
     parameters: Mapping[str, Any] = field(default_factory=dict)
 
 
-def central_nodes(structure: str, robots: int, rules: str) -> list[NodeSpec]:
-    """The central host's nodes in start order: world, coordinator, and the planner planning
-    ``structure`` (file or built-in name) in batches for ``robots`` robots under ``rules``.
+WORLD = NodeSpec('world', 'world')
+"""The world node: with the central nodes by default, with the agents where physics should not
+cross the network (``termes agents --world``, docs/latency.md)."""
+
+
+def central_nodes(structure: str, robots: int, rules: str, world: bool = True
+                  ) -> list[NodeSpec]:
+    """The central host's nodes in start order: the world (unless ``world`` is false),
+    coordinator, and the planner planning ``structure`` (file or built-in name) in batches for
+    ``robots`` robots under ``rules``.
 
     Raises TermesInputError for unknown rules or fewer than one robot.
     """
@@ -57,9 +64,9 @@ def central_nodes(structure: str, robots: int, rules: str) -> list[NodeSpec]:
         raise TermesInputError(f'rules must be paper or dag, got {rules!r}')
     if robots < 1:
         raise TermesInputError(f'robot count must be at least 1, got {robots}')
-    return [NodeSpec('world', 'world'), NodeSpec('coordinator', 'coordinator'),
-            NodeSpec('planner', 'planner',
-                     parameters={'structure': structure, 'robots': robots, 'rules': rules})]
+    planner = NodeSpec('planner', 'planner',
+                       parameters={'structure': structure, 'robots': robots, 'rules': rules})
+    return ([WORLD] if world else []) + [NodeSpec('coordinator', 'coordinator'), planner]
 
 
 def agent_nodes(robot_ids: Sequence[str]) -> list[NodeSpec]:
