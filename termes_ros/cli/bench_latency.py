@@ -3,17 +3,17 @@
 For each of ``--rules`` (default paper and dag) and each of two links, plain (the relay with no
 delay and no loss) and impaired (``--delay`` one way, ``--loss`` each direction), builds the
 structure (default castle) with ``--robots`` slow robots (``--move-seconds`` per move, default
-0.02): ``termes central --no-world`` (planner, coordinator) in one network namespace and
-``termes agents --world`` (the agents and the world, whose simulated physics must not cross a
-network) in another, joined by a :class:`~termes_ros.cli.netns.DelayedLink`; discovery by
-static peers (``--discovery subnet``: multicast, which crosses the link too), DDS over UDP only,
-as between real hosts (no shared memory). A UDP echo through each link first measures its
-round trip and loss. Prints per run the build seconds (first claim to last report, the
-coordinator's clock), the wall seconds (start to summary), the CPU seconds of every process of
-the run, the link's packets and losses, and per rules the impaired / plain ratio of the median
-build seconds (``--repeat N`` builds on each link, alternating). Exit code 1 if a build is not
-complete and clean at the target heights, 2 for bad input or a host that
-cannot make the link (it needs root, iproute2 and /dev/net/tun).
+0.02): ``termes central --no-world`` (planner, coordinator) in one network namespace and ``termes
+agents --world`` (the agents and the world, whose simulated physics must not cross a network) in
+another, joined by a :class:`~termes_ros.cli.netns.DelayedLink`; discovery by static peers
+(``--discovery subnet``: multicast, which crosses the link too); each side has a /dev/shm of its
+own, as a real host has, so DDS shared memory cannot bypass the link. A UDP echo through each link
+first measures its round trip and loss. Prints per run the build seconds (first claim to last
+report, the coordinator's clock), the wall seconds (start to summary), the CPU seconds of every
+process of the run, the link's packets and losses, and per rules the impaired / plain ratio of the
+median build seconds (``--repeat N`` builds on each link, alternating). Exit code 1 if a build is
+not complete and clean at the target heights, 2 for bad input or a host that cannot make the link
+(it needs root, iproute2 and /dev/net/tun).
 """
 
 from __future__ import annotations
@@ -91,7 +91,7 @@ def _build(args: argparse.Namespace, rules: str, delay: float, loss: float, out:
     """The echo, the central host's summary, the relay's counters and what went wrong."""
     summary_file = out / 'summary.json'
     summary_file.unlink(missing_ok=True)
-    env = {**os.environ, 'PYTHONUNBUFFERED': '1', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
+    env = {**os.environ, 'PYTHONUNBUFFERED': '1'}
     subnet = args.discovery == 'subnet'
     discovery = ['--domain-id', str(args.domain_id), '--discovery-range',
                  'SUBNET' if subnet else 'LOCALHOST']
@@ -153,6 +153,11 @@ def _run(args: argparse.Namespace) -> int:
     missing = missing_support()
     if missing:
         raise TermesInputError(f'cannot make the delayed link: {missing}')
+    # Started in the background, this process inherits an ignored SIGINT and would pass it on
+    # to the nodes, which then could not be stopped; SIGTERM unwinds like Ctrl-C, so the
+    # namespaces are removed either way.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     links = {'plain': (0.0, 0.0),
              f'{args.delay * 1000:g}ms/{args.loss:.0%}': (args.delay, args.loss)}
     print(f'{args.structure}, {args.robots} robots, move_seconds {args.move_seconds:g}; central '

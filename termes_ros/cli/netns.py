@@ -4,7 +4,8 @@
 relay of :mod:`termes_ros.cli.relay` between them (one TUN device in each, a fixed one-way delay,
 seeded loss, a bounded queue) and gives each device one private address, the other as its
 point-to-point peer, and the default route, so unicast and multicast both take the link.
-Processes start inside a namespace with :meth:`DelayedLink.start`; :func:`udp_echo` measures
+Processes start inside a namespace, with a /dev/shm of their own, with
+:meth:`DelayedLink.start`; :func:`udp_echo` measures
 the link's round trip and loss. Everything made (processes, relay, namespaces, devices) is
 removed on exit, whatever happened. Needs root, iproute2 and /dev/net/tun
 (:func:`missing_support` says which is missing).
@@ -135,9 +136,13 @@ class DelayedLink:
     def start(self, role: str, argv: Sequence[str], out: Path,
               env: Optional[dict[str, str]] = None) -> subprocess.Popen:
         """Start ``argv`` in namespace ``role`` in a process group of its own, its output to
-        ``out``; stopped on exit if still running."""
+        ``out``; stopped on exit if still running. Each start has a /dev/shm of its own (in the
+        mount namespace ``ip netns exec`` makes), as a separate host would: DDS shared memory
+        must not join the two sides past the link."""
+        private_shm = 'mount -t tmpfs tmpfs /dev/shm && exec "$@"'
         with open(out, 'w') as f:
-            proc = subprocess.Popen(['ip', 'netns', 'exec', self.names[role], *argv], env=env,
+            proc = subprocess.Popen(['ip', 'netns', 'exec', self.names[role], 'sh', '-c',
+                                     private_shm, 'sh', *argv], env=env,
                                     stdout=f, stderr=subprocess.STDOUT,
                                     stdin=subprocess.DEVNULL, start_new_session=True)
         self.procs.append(proc)

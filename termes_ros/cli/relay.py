@@ -2,13 +2,13 @@
 
 ``python -m termes_ros.cli.relay NS_A NS_B --device D --delay S --loss P --seed N --queue Q``
 creates one TUN device named ``D`` in each of the network namespaces ``NS_A`` and ``NS_B`` (names
-under /var/run/netns, as ``ip netns add`` makes them), prints ``ready`` and then carries every
-IP packet read from one device into the other after ``S`` seconds, dropping each with
-probability ``P`` (seeded RNG, one per direction) and every packet that finds ``Q`` packets of
-its direction already waiting (a bounded queue: the link never holds more than ``2 Q``
-packets). The kernel does this for netem (``tc qdisc ... netem``), which this kernel lacks.
-The devices vanish with the process; on SIGTERM or SIGINT it prints its counters as one JSON
-line and exits. Needs root. :mod:`termes_ros.cli.netns` sets the link up around it.
+under /var/run/netns, as ``ip netns add`` makes them), prints ``ready`` and then carries every IP
+packet read from one device into the other after ``S`` seconds, dropping each with probability
+``P`` (seeded RNG, one per direction) and every packet that finds ``Q`` packets of its direction
+already waiting (a bounded queue: the link never holds more than ``2 Q`` packets). The kernel does
+this for netem (``tc qdisc ... netem``), which this kernel lacks. The devices vanish with the
+process; on SIGTERM or SIGINT, or once its parent is gone, it prints its counters as one JSON line
+and exits. Needs root. :mod:`termes_ros.cli.netns` sets the link up around it.
 """
 
 from __future__ import annotations
@@ -150,8 +150,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     stop = []
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.append(True))
+    parent = os.getppid()
     print('ready', flush=True)
-    pump(fds, lines, lambda: not stop)
+    pump(fds, lines, lambda: not stop and os.getppid() == parent)
     print(json.dumps({'a_to_b': asdict(lines[0].close()),
                       'b_to_a': asdict(lines[1].close())}), flush=True)
     return 0
