@@ -25,7 +25,7 @@ import signal
 import struct
 import sys
 import time
-from typing import Optional
+from typing import Callable, Optional
 
 from termes_ros.cli.netns import inside
 
@@ -33,6 +33,7 @@ _TUNSETIFF = 0x400454ca
 _IFF_TUN = 0x0001
 _IFF_NO_PI = 0x1000
 _MAX_PACKET = 65536
+_BURST = 64
 
 
 @dataclass
@@ -100,9 +101,11 @@ def open_tun(namespace: str, device: str) -> int:
     return fd
 
 
-def pump(fds: tuple[int, int], lines: tuple[DelayLine, DelayLine], running) -> None:
+def pump(fds: tuple[int, int], lines: tuple[DelayLine, DelayLine],
+         running: Callable[[], bool]) -> None:
     """Carry packets from ``fds[i]`` through ``lines[i]`` into the other descriptor while
-    ``running()`` is true."""
+    ``running()`` is true; at most :data:`_BURST` packets are read from one device at a time,
+    so neither direction starves the other."""
     poller = select.poll()
     for fd in fds:
         poller.register(fd, select.POLLIN)
@@ -111,7 +114,7 @@ def pump(fds: tuple[int, int], lines: tuple[DelayLine, DelayLine], running) -> N
         wait = max(0.0, min(dues) - time.monotonic()) if dues else 0.2
         for fd, _ in poller.poll(min(wait, 0.2) * 1000):
             line = lines[fds.index(fd)]
-            while True:
+            for _ in range(_BURST):
                 try:
                     packet = os.read(fd, _MAX_PACKET)
                 except BlockingIOError:
@@ -127,7 +130,7 @@ def pump(fds: tuple[int, int], lines: tuple[DelayLine, DelayLine], running) -> N
 
 
 def main(argv: Optional[list[str]] = None) -> int:
-    """Run the relay until SIGTERM or SIGINT (see the module docstring)."""
+    """Run the relay until SIGTERM or SIGINT or its parent's end (see the module docstring)."""
     parser = argparse.ArgumentParser(prog='python -m termes_ros.cli.relay',
                                      description=__doc__.splitlines()[0])
     parser.add_argument('ns_a', help='network namespace of the first device')
