@@ -13,11 +13,13 @@ from termes_ros.planning.timing import replay
 
 def test_a_row_is_reramps_figures_beside_refereed_termes_plans():
     data = load_peers()
-    row = measure_row(data, 'column', '10x10', seeds=2, flips=0)
+    row = measure_row(data, 'column', '10x10', seeds=2, flips=0, makespan_flips=20)
     figures = data['results']['entry_time_2']['column']['10x10']
     assert (row.robots, row.reramp_ops, row.reramp_makespan) == (
         figures['robots'], figures['block_operations'], figures['makespan'])
-    assert [c.label for c in row.candidates] == ['ramps seed 0', 'ramps seed 1', 'rays', 'mst']
+    assert [c.label for c in row.candidates] == [
+        'ramps seed 0', 'ramps seed 0 makespan 20 flips', 'ramps seed 1',
+        'ramps seed 1 makespan 20 flips', 'rays', 'mst']
     assert not row.invalid
     site = LAM_SITE.on_grid((10, 10), 0)
     grid = data['grids']['10x10']['column']

@@ -2,7 +2,9 @@
 
 Planner flags (:func:`add_planner_arguments`) map one to one onto the fields of
 :class:`~termes_ros.planning.planner.PlannerOptions` and take their defaults from it, so a new
-planner option is one field there plus one entry in :data:`PLANNER_FLAGS`. Team-run flags
+planner option is one field there plus one entry in :data:`PLANNER_FLAGS`. The objective's
+flags (:func:`add_objective_arguments`: ``--objective --robots --steps-weight``) are kept apart,
+since team runs have a ``--robots`` of their own. Team-run flags
 (:func:`add_run_arguments`) take theirs from
 :class:`~termes_ros.cli.team_run.TeamOptions`.
 """
@@ -16,6 +18,7 @@ from typing import Any, Callable
 
 from termes_ros.cli.team_run import TeamOptions
 from termes_ros.planning.expand import ORDERS
+from termes_ros.planning.makespan import OBJECTIVES
 from termes_ros.planning.planner import PlannerOptions
 from termes_ros.planning.schedule import PAPER, RULES
 from termes_ros.planning.search import ENTRIES
@@ -35,6 +38,17 @@ def bounded_int(low: int, high: int | None = None) -> Callable[[str], int]:
             raise argparse.ArgumentTypeError(f'{value} is not {bounds}')
         return value
     return parse
+
+
+def nonneg_float(text: str) -> float:
+    """An argparse type: a finite number at least 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not 0 <= value < float('inf'):
+        raise argparse.ArgumentTypeError(f'{text} is not a finite number at least 0')
+    return value
 
 
 TRIPS = ('short', 'tree')
@@ -84,6 +98,27 @@ def add_planner_arguments(parser: argparse.ArgumentParser, *names: str) -> None:
         parser.add_argument(flag, dest=name, default=default, **keywords)
 
 
+OBJECTIVE_FIELDS = ('objective', 'robots', 'steps_weight')
+"""The PlannerOptions fields of :func:`add_objective_arguments`."""
+
+
+def add_objective_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--objective --robots --steps-weight``: what the local search minimises (defaults from
+    PlannerOptions)."""
+    defaults = PlannerOptions()
+    parser.add_argument('--objective', choices=OBJECTIVES, default=defaults.objective,
+                        help='steps: the fewest steps (the paper); makespan: the shortest '
+                             'collision-free schedule for --robots robots, by a makespan '
+                             'search of --search-flips tried flips (default tree rays, ramps '
+                             'on a site; docs/planning.md) (default: %(default)s)')
+    parser.add_argument('--robots', type=bounded_int(1), metavar='K', default=defaults.robots,
+                        help='makespan objective: the team size K (default: %(default)s)')
+    parser.add_argument('--steps-weight', type=nonneg_float, metavar='W',
+                        default=defaults.steps_weight,
+                        help='makespan objective: time units one step costs, added to the '
+                             'makespan (default: %(default)s)')
+
+
 def add_team_tree_argument(parser: argparse.ArgumentParser) -> None:
     """``--tree`` of a team run: defaults to '', which plans on
     :func:`~termes_ros.planning.planner.tree_for_team`."""
@@ -101,9 +136,11 @@ def add_team_planner_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def planner_options(args: argparse.Namespace) -> PlannerOptions:
-    """The PlannerOptions of the planner flags in ``args`` (:func:`add_planner_arguments`; the
-    fields without a flag default)."""
+    """The PlannerOptions of the planner flags in ``args`` (:func:`add_planner_arguments`, and
+    :func:`add_objective_arguments` if given; the fields without a flag default)."""
     chosen = {name: getattr(args, name) for name in PLANNER_FLAGS if hasattr(args, name)}
+    if hasattr(args, 'objective'):  # add_objective_arguments
+        chosen.update({name: getattr(args, name) for name in OBJECTIVE_FIELDS})
     if 'short_trips' in chosen:
         chosen['short_trips'] = chosen['short_trips'] == TRIPS[0]
     return PlannerOptions(**chosen)

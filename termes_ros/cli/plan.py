@@ -1,7 +1,7 @@
 """``termes plan STRUCTURE``: plan a structure, print its figures, write a ``termes-plan/1`` file.
 
-Every planner flag of :mod:`termes_ros.cli.options`; a local search shows its progress on a
-terminal.
+Every planner flag of :mod:`termes_ros.cli.options` and the objective's; a local search shows its
+progress on a terminal.
 """
 
 from __future__ import annotations
@@ -10,11 +10,12 @@ import argparse
 import time
 from typing import Callable
 
-from termes_ros.cli.options import add_planner_arguments, describe_options, planner_options
+from termes_ros.cli.options import (add_objective_arguments, add_planner_arguments,
+                                    describe_options, planner_options)
 from termes_ros.cli.progress import ProgressBar
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan, write_plan
-from termes_ros.planning.planner import make_plan
+from termes_ros.planning.planner import make_plan, PlannerOptions
 from termes_ros.planning.site import PRESETS, SiteSpec
 from termes_ros.planning.structure import (describe, FORMATS, load_structure_and_site,
                                            MAX_FILE_BYTES, MAX_HEIGHT, MAX_SIDE)
@@ -47,6 +48,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         f'{MAX_FILE_BYTES >> 20} MiB, {MAX_SIDE}x{MAX_SIDE} cells, heights up to '
                         f'{MAX_HEIGHT}) or a built-in name')
     add_planner_arguments(parser)
+    add_objective_arguments(parser)
     parser.add_argument('--site', choices=PRESETS, default=None,
                         help='plan on a site preset, added to any site the structure file '
                         'gives; lam: one ring of entries robots never build on (pad 1; '
@@ -71,6 +73,10 @@ def summary(plan: Plan, seconds: float) -> list[str]:
         ('steps / blocks', ratio),
         ('planning time', f'{seconds:.3f} s'),
     ]
+    search = plan.extra.get('search', {})
+    if search.get('objective'):  # a makespan search: its proxy (planning/makespan.py)
+        rows.insert(3, (f'makespan proxy, {search["robots"]} robots',
+                        f'{search["best_proxy"]} (initial tree {search["initial_proxy"]})'))
     width = max(len(name) for name, _ in rows)
     return [f'{name + ":":<{width + 1}} {value}' for name, value in rows]
 
@@ -87,6 +93,9 @@ def run(args: argparse.Namespace) -> int:
     shown = {'tree': plan.extra['tree'], 'pad': plan.pad}
     if site is not None:  # the site gives the entries
         shown['site'] = site.preset or 'from the file'
+    if options.objective != PlannerOptions.objective:
+        shown.update(objective=options.objective, robots=options.robots,
+                     steps_weight=options.steps_weight)
     settings = describe_options(options, hide=('entries',) if site is not None else (), **shown)
     print(f'{args.structure}: {describe(heights)} ({settings})')
     print('\n'.join(summary(plan, seconds)))

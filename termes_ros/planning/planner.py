@@ -10,6 +10,7 @@ from typing import Any, Callable
 
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.expand import LEVEL, expand_steps
+from termes_ros.planning.makespan import makespan_search, MAKESPAN, OBJECTIVES, STEPS
 from termes_ros.planning.markers import TreeDP
 from termes_ros.planning.plan import Plan
 from termes_ros.planning.rooted_tree import RootedTree
@@ -34,7 +35,10 @@ class PlannerOptions:
     ``entries`` ('corner' or 'border'), ``return_best``: the local search
     (:func:`~termes_ros.planning.search.local_search`; none when ``search_flips`` is 0 and
     ``entries`` is 'corner'); ``root``: the entry cell of a rooted tree (a border cell of the
-    padded grid; None: the top-left corner).
+    padded grid; None: the top-left corner); ``objective``: what the local search minimises
+    (:data:`~termes_ros.planning.makespan.OBJECTIVES`: ``steps``, the paper's, or
+    ``makespan``, the ``robots``-robot makespan proxy plus ``steps_weight`` per step, searched
+    by :func:`~termes_ros.planning.makespan.makespan_search` for ``search_flips`` tried flips).
     """
 
     tree: str | None = None
@@ -47,6 +51,9 @@ class PlannerOptions:
     entries: str = 'corner'
     return_best: bool = True
     root: tuple[int, int] | None = None
+    objective: str = STEPS
+    robots: int = 1
+    steps_weight: float = 0.0
 
 
 TEAM_TREE = 'rays'
@@ -106,16 +113,36 @@ def make_plan(structure: object, options: PlannerOptions = PlannerOptions(),
     pad and the entries (``root`` and ``entries`` do not apply), and the tree is ``ramps``
     (when ``tree`` is None; without a site None is ``mst``). TermesInputError on bad input, and
     (one line, why) for a site that cannot be built (TypeError for a field that does not
-    exist).
+    exist). With the ``makespan`` objective the default tree is ``rays`` (``ramps`` on a site)
+    and the extra key ``search`` records the makespan search.
     """
     opts = replace(options, **changes)
+    if opts.objective not in OBJECTIVES:
+        raise TermesInputError(f'objective must be one of {", ".join(OBJECTIVES)}, got '
+                               f'{opts.objective!r}')
     ws = Workspace(structure, opts.pad, site)
-    tree = opts.tree or ('mst' if site is None else 'ramps')
+    if opts.tree:
+        tree = opts.tree
+    elif site is not None:
+        tree = 'ramps'
+    else:
+        tree = TEAM_TREE if opts.objective == MAKESPAN else 'mst'
     if site is not None and opts.root is not None:
         raise TermesInputError('a site gives its own entries: a root does not apply')
     rooted = build_tree(ws, tree, seed=opts.seed, root=opts.root)
     extra: dict = {'tree': tree, 'seed': opts.seed, 'order': opts.order}
-    if opts.search_flips or opts.entries != 'corner':
+    if opts.objective == MAKESPAN:
+        found = makespan_search(
+            ws, rooted, lambda t: plan_on_tree(ws, t, order=opts.order,
+                                               short_trips=opts.short_trips),
+            opts.robots, opts.search_flips, seed=opts.seed, weight=opts.steps_weight,
+            progress=progress)
+        rooted = found.tree
+        extra['search'] = {'objective': MAKESPAN, 'robots': opts.robots,
+                           'steps_weight': opts.steps_weight, 'flips': found.flips,
+                           'kept': found.kept, 'initial_proxy': found.initial_proxy,
+                           'best_proxy': found.proxy, 'seconds': round(found.seconds, 3)}
+    elif opts.search_flips or opts.entries != 'corner':
         result = local_search(ws, rooted, opts.search_flips, cycle_filter=opts.cycle_filter,
                               seed=opts.seed, entries=opts.entries,
                               return_best=opts.return_best, progress=progress)
