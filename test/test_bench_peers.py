@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 from termes_ros.cli.bench_peers import judge, load_peers, measure_row
 from termes_ros.planning.plan import ADD
 from termes_ros.planning.planner import make_plan
@@ -17,9 +19,10 @@ def test_a_row_is_reramps_figures_beside_refereed_termes_plans():
     figures = data['results']['entry_time_2']['column']['10x10']
     assert (row.robots, row.reramp_ops, row.reramp_makespan) == (
         figures['robots'], figures['block_operations'], figures['makespan'])
-    assert [c.label for c in row.candidates] == [
-        'ramps seed 0', 'ramps seed 0 makespan 20 flips', 'ramps seed 1',
-        'ramps seed 1 makespan 20 flips', 'rays', 'mst']
+    labels = [c.label for c in row.candidates]
+    assert labels[::2] == ['ramps seed 0', 'ramps seed 1', 'rays'] and labels[-1] == 'mst'
+    for seed, label in enumerate(labels[1:4:2]):  # the makespan search starts on either tree
+        assert re.fullmatch(f'(ramps|rays) seed {seed} makespan 20 flips', label), label
     assert not row.invalid
     site = LAM_SITE.on_grid((10, 10), 0)
     grid = data['grids']['10x10']['column']

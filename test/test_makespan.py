@@ -7,13 +7,14 @@ import pytest
 from termes_ros.cli.bench_peers import load_peers
 from termes_ros.cli.main import main
 from termes_ros.planning.errors import TermesInputError
-from termes_ros.planning.makespan import MAKESPAN
+from termes_ros.planning.makespan import MAKESPAN, rays_on_site
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.schedule import DAG, make_schedule
 from termes_ros.planning.simulate import simulate
 from termes_ros.planning.site import LAM_SITE
 from termes_ros.planning.structure import load_structure
 from termes_ros.planning.timing import replay
+from termes_ros.planning.workspace import Workspace
 
 ROBOTS = 4
 
@@ -70,3 +71,12 @@ def test_bad_objective_input_is_one_line(capsys):
             main(['plan', 'column', '--objective', MAKESPAN, *flags])
         assert exit_info.value.code != 0
     assert 'Traceback' not in capsys.readouterr().err
+
+
+def test_rays_starts_the_search_only_where_it_keeps_the_site():
+    grids = load_peers()['grids']
+    wide = Workspace(grids['12x12']['castle'], 0, LAM_SITE)
+    tight = Workspace(grids['10x10']['four_towers'], 0, LAM_SITE)
+    tree = rays_on_site(wide)
+    assert tree is not None and tree.root == wide.n
+    assert rays_on_site(tight) is None  # a tower next to the ring's cap-0 cells reaches 2

@@ -90,7 +90,8 @@ def candidate_plans(grid: list[list[int]], seeds: int, flips: int, robots: int,
                     makespan_flips: int) -> Iterator[tuple[str, Plan | None, str | None]]:
     """``(label, plan, refusal)`` of every candidate on ``grid`` at pad 0: ``ramps`` under
     ``lam`` per seed (without search, then with ``flips`` flips if any, then the makespan
-    search for ``robots`` robots with ``makespan_flips`` tries if any), then the open trees."""
+    search for ``robots`` robots with ``makespan_flips`` tries if any, from ``rays`` where that
+    keeps the site and starts better), then the open trees."""
     for seed in range(seeds):
         searches = [(f' {n} flips', dict(search_flips=n)) for n in sorted({0, flips})]
         if makespan_flips:
@@ -100,9 +101,13 @@ def candidate_plans(grid: list[list[int]], seeds: int, flips: int, robots: int,
         for suffix, options in searches:
             label = f'ramps seed {seed}' + (suffix if options['search_flips'] else '')
             try:
-                yield label, make_plan(grid, pad=0, seed=seed, site=LAM_SITE, **options), None
+                plan = make_plan(grid, pad=0, seed=seed, site=LAM_SITE, **options)
             except TermesInputError as exc:
                 yield label, None, str(exc)
+                continue
+            if plan.extra['tree'] != 'ramps':  # the makespan search started from rays
+                label = label.replace('ramps', plan.extra['tree'], 1)
+            yield label, plan, None
     for tree in OPEN_TREES:
         try:
             yield tree, make_plan(grid, pad=0, tree=tree), None

@@ -18,7 +18,9 @@ Search: draw a non-tree edge and one of the edges of the cycle it closes, at ran
 flips that leave the caps room for markers; re-plan the tree (the planner's
 :func:`~termes_ros.planning.planner.plan_on_tree`) and keep the flip if the objective, then the
 steps, do not rise (ties taken: the proxy is an integer with wide plateaus), else flip back.
-The best tree seen (objective, then steps) is returned. Cost per tried flip: one marker DP of
+The best tree seen (objective, then steps) is returned. The planner starts it from the better
+(by the objective) of its tree kind and, when no kind is given, ``rays`` where it keeps the site
+(:func:`rays_on_site`). Cost per tried flip: one marker DP of
 the tree, one step expansion and one list schedule, far more than a step-count flip: it is meant
 for small plans.
 """
@@ -32,11 +34,12 @@ from typing import Callable
 
 from termes_ros.planning.dag import list_schedule
 from termes_ros.planning.errors import TermesInputError
-from termes_ros.planning.markers import INF
+from termes_ros.planning.markers import INF, TreeDP
 from termes_ros.planning.plan import Plan
 from termes_ros.planning.rooted_tree import RootedTree
 from termes_ros.planning.search import TreeSearchState
 from termes_ros.planning.timing import makespan
+from termes_ros.planning.trees import build_tree
 from termes_ros.planning.workspace import Workspace
 
 STEPS = 'steps'
@@ -74,6 +77,30 @@ def objective(plan: Plan, robots: int, weight: float) -> tuple[float, int, int]:
     """``(proxy + weight * steps, steps, proxy)`` of ``plan``: what the search minimises."""
     proxy = proxy_makespan(plan, robots)
     return proxy + weight * len(plan.steps), len(plan.steps), proxy
+
+
+def rays_on_site(ws: Workspace, seed: int = 0) -> RootedTree | None:
+    """The ``rays`` forest of ``ws``'s grid if it keeps ``ws``'s site, else None.
+
+    ``rays`` ignores sites (:func:`~termes_ros.planning.trees.build_tree` refuses it on one),
+    but where every border cell is an entry, no cell is closed and the caps leave its tree
+    markers (as in ReRamp's 12x12 grids under ``lam``), its short parallel trips make a better
+    start for the makespan than ``ramps``. ``ws`` has a site. O(n) plus one marker DP.
+    """
+    if ws.closed or set(ws.entry_candidates()) != set(ws.border_ids()):
+        return None
+    tree = build_tree(Workspace(ws.structure, ws.pad), 'rays', seed=seed)
+    try:
+        TreeDP(ws.target_flat, tree.parent, tree.root, ws.caps)
+    except TermesInputError:  # the caps leave this tree no markers
+        return None
+    return tree
+
+
+def best_start(trees: dict[str, RootedTree], plan_of: PlanOf, robots: int, weight: float
+               ) -> tuple[str, RootedTree]:
+    """The ``(kind, tree)`` of ``trees`` (kind -> tree) of the least objective, then steps."""
+    return min(trees.items(), key=lambda kt: objective(plan_of(kt[1]), robots, weight)[:2])
 
 
 def makespan_search(ws: Workspace, tree: RootedTree, plan_of: PlanOf, robots: int,

@@ -10,7 +10,8 @@ from typing import Any, Callable
 
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.expand import LEVEL, expand_steps
-from termes_ros.planning.makespan import makespan_search, MAKESPAN, OBJECTIVES, STEPS
+from termes_ros.planning.makespan import (best_start, makespan_search, MAKESPAN, OBJECTIVES,
+                                          rays_on_site, STEPS)
 from termes_ros.planning.markers import TreeDP
 from termes_ros.planning.plan import Plan
 from termes_ros.planning.rooted_tree import RootedTree
@@ -113,8 +114,9 @@ def make_plan(structure: object, options: PlannerOptions = PlannerOptions(),
     pad and the entries (``root`` and ``entries`` do not apply), and the tree is ``ramps``
     (when ``tree`` is None; without a site None is ``mst``). TermesInputError on bad input, and
     (one line, why) for a site that cannot be built (TypeError for a field that does not
-    exist). With the ``makespan`` objective the default tree is ``rays`` (``ramps`` on a site)
-    and the extra key ``search`` records the makespan search.
+    exist). With the ``makespan`` objective the default tree is ``rays`` (on a site the better
+    of ``ramps`` and, where it keeps the site, ``rays``) and the extra key ``search`` records
+    the makespan search.
     """
     opts = replace(options, **changes)
     if opts.objective not in OBJECTIVES:
@@ -132,11 +134,16 @@ def make_plan(structure: object, options: PlannerOptions = PlannerOptions(),
     rooted = build_tree(ws, tree, seed=opts.seed, root=opts.root)
     extra: dict = {'tree': tree, 'seed': opts.seed, 'order': opts.order}
     if opts.objective == MAKESPAN:
-        found = makespan_search(
-            ws, rooted, lambda t: plan_on_tree(ws, t, order=opts.order,
-                                               short_trips=opts.short_trips),
-            opts.robots, opts.search_flips, seed=opts.seed, weight=opts.steps_weight,
-            progress=progress)
+        def plan_of(t: RootedTree) -> Plan:
+            return plan_on_tree(ws, t, order=opts.order, short_trips=opts.short_trips)
+        starts = {tree: rooted}
+        rays = None if opts.tree or site is None else rays_on_site(ws, opts.seed)
+        if rays is not None:
+            starts[TEAM_TREE] = rays
+        tree, rooted = best_start(starts, plan_of, opts.robots, opts.steps_weight)
+        extra['tree'] = tree
+        found = makespan_search(ws, rooted, plan_of, opts.robots, opts.search_flips,
+                                seed=opts.seed, weight=opts.steps_weight, progress=progress)
         rooted = found.tree
         extra['search'] = {'objective': MAKESPAN, 'robots': opts.robots,
                            'steps_weight': opts.steps_weight, 'flips': found.flips,
