@@ -96,7 +96,9 @@ def run(args: argparse.Namespace) -> int:
     if options.objective != PlannerOptions.objective:
         shown.update(objective=options.objective, robots=options.robots,
                      steps_weight=options.steps_weight)
-    settings = describe_options(options, hide=('entries',) if site is not None else (), **shown)
+    # a site gives the entries, and the makespan search moves them over the whole border
+    fixed = site is not None or options.objective != PlannerOptions.objective
+    settings = describe_options(options, hide=('entries',) if fixed else (), **shown)
     print(f'{args.structure}: {describe(heights)} ({settings})')
     print('\n'.join(summary(plan, seconds)))
     if args.output:
