@@ -59,10 +59,9 @@ def proxy_makespan(plan: Plan, robots: int) -> int:
 
 @dataclass
 class MakespanResult:
-    """Outcome of a makespan search: the best tree, its plan, and the proxy's trajectory."""
+    """Outcome of a makespan search: the best tree, its proxy and objective, and the effort."""
 
     tree: RootedTree
-    plan: Plan
     proxy: int
     initial_proxy: int
     objective: float
@@ -125,7 +124,7 @@ def makespan_search(ws: Workspace, tree: RootedTree, plan_of: PlanOf, robots: in
     state = TreeSearchState(ws, tree, entries='border')
     plan = plan_of(state.tree())
     current = objective(plan, robots, weight)
-    best, best_tree, best_plan = current, state.tree(), plan
+    best, best_tree = current, state.tree()
     initial = current[2]
     edges, in_tree = state.edges, state.in_tree
     flips = kept = iterations = 0
@@ -151,9 +150,9 @@ def makespan_search(ws: Workspace, tree: RootedTree, plan_of: PlanOf, robots: in
             current = judged
             kept += 1
             if judged[:2] < best[:2]:
-                best, best_tree, best_plan = judged, state.tree(), plan
+                best, best_tree = judged, state.tree()
         if progress is not None:
             progress(flips, judged[2], best[2])
-    return MakespanResult(tree=best_tree, plan=best_plan, proxy=best[2], initial_proxy=initial,
+    return MakespanResult(tree=best_tree, proxy=best[2], initial_proxy=initial,
                           objective=best[0], flips=flips, kept=kept, iterations=iterations,
                           seconds=time.perf_counter() - start)
