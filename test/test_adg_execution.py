@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from hypothesis import given, settings, strategies as st
 import numpy as np
+import pytest
 
 from termes_ros.fleet.execution import Delays, execute
 from termes_ros.planning.adg import action_graph
 from termes_ros.planning.dag import dag_schedule
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.structure import load_structure, random_structure
-from termes_ros.planning.timing import makespan
+from termes_ros.planning.timing import makespan, replay
 
 CASTLE = make_plan(load_structure('castle'), tree='rays')
 SMALL = make_plan(random_structure(6, 6, 3, 0.3, np.random.default_rng(3)), tree='rays')
@@ -49,6 +50,32 @@ def test_any_delays_give_the_target_and_no_collision(name, robots, speeds, pause
     plan = CASTLE if name == 'castle' else SMALL
     graph = action_graph(plan, SCHEDULES[(name, robots)], robots)
     _check(execute(plan, graph, Delays(speeds, pause, pause_units, seed)))
+
+
+@settings(max_examples=25, deadline=None)
+@given(name=st.sampled_from(['castle', 'small']),
+       ticks=st.lists(st.integers(1, 8), min_size=2, max_size=4),
+       speeds=st.lists(st.floats(0.2, 5.0), min_size=4, max_size=4),
+       pause=st.floats(0.0, 0.5), pause_units=st.floats(0.0, 20.0), seed=st.integers(0, 10**6))
+def test_speed_aware_graphs_under_any_delays_give_the_target_and_no_collision(
+        name, ticks, speeds, pause, pause_units, seed):
+    """The graph of a schedule in ticks (robots of uneven nominal speeds) keeps the safety
+    argument, whatever speeds the robots really have."""
+    plan = CASTLE if name == 'castle' else SMALL
+    robots = len(ticks)
+    timed = dag_schedule(plan, robots, ticks=ticks)
+    assert replay(plan, timed, robots, ticks=ticks).ok
+    graph = action_graph(plan, timed, robots, ticks)
+    _check(execute(plan, graph, Delays(speeds, pause, pause_units, seed)))
+
+
+def test_a_speed_aware_graph_runs_at_its_planned_makespan():
+    ticks = [2, 4, 8]
+    timed = dag_schedule(CASTLE, 3, ticks=ticks)
+    result = execute(CASTLE, action_graph(CASTLE, timed, 3, ticks),
+                     Delays([4 / d for d in ticks]))
+    _check(result)
+    assert result.makespan == pytest.approx(makespan(CASTLE, timed, ticks) / 4)
 
 
 def test_the_world_catches_a_graph_without_its_dependencies():

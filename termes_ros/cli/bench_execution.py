@@ -5,10 +5,13 @@ the offline collision-free DAG schedule (rays tree) becomes an action dependency
 (:mod:`termes_ros.planning.adg`) executed in a world with bodies, in simulated time
 (:mod:`termes_ros.fleet.execution`, no ROS). Profiles: ``none``; ``speeds`` (per-robot speed
 factors from U(0.5, 1.5)); ``pauses`` (before every action a pause of ``--pause-units`` with
-probability 5 %). Per run: offline makespan, live makespan (time units), their ratio, the ratio
-scaled by the robots' mean slowdown (mean of 1 / speed, and the mean pause per action), the
-collisions the observer saw, actions the world refused, steps done. Exit code 1 if any run has a
-collision, a refusal, misses the target or stalls.
+probability 5 %). The robots' speeds are known to the fleet, so under ``speeds`` the graph is
+built from the speed-aware schedule (``dag_schedule`` with ``ticks``, refereed), which gives
+faster robots more work. Per run: offline makespan (the schedule for robots at speed 1), the
+planned makespan of the schedule executed (time units), the live makespan, live / offline,
+that ratio scaled by the robots' mean slowdown (mean of 1 / speed, and the mean pause per
+action), the collisions the observer saw, actions the world refused, steps done. Exit code 1 if
+any run has a collision, a refusal, misses the target, stalls or its schedule fails the referee.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from termes_ros.planning.adg import action_graph
 from termes_ros.planning.dag import dag_schedule
 from termes_ros.planning.planner import make_plan, TEAM_TREE
 from termes_ros.planning.structure import load_structure, random_structure
-from termes_ros.planning.timing import makespan
+from termes_ros.planning.timing import action_ticks, makespan, replay, TICKS
 
 PROFILES = ('none', 'speeds', 'pauses')
 PAUSE_PROBABILITY = 0.05
@@ -76,8 +79,8 @@ def _run(args: argparse.Namespace) -> int:
     unknown = [n for n in names if n not in every]
     if unknown:
         raise SystemExit(f'error: unknown structure {unknown[0]} (choose from {", ".join(every)})')
-    print(f'{"structure":>12} {"robots":>6} {"delays":>7} {"offline":>8} {"live":>9} '
-          f'{"ratio":>6} {"scaled":>6} {"collisions":>10} {"refused":>7} {"steps":>9}')
+    print(f'{"structure":>12} {"robots":>6} {"delays":>7} {"offline":>8} {"planned":>9} '
+          f'{"live":>9} {"ratio":>6} {"scaled":>6} {"collisions":>10} {"refused":>7} {"steps":>9}')
     clean = True
     for name in names:
         plan = make_plan(every[name], tree=TEAM_TREE)
@@ -87,14 +90,23 @@ def _run(args: argparse.Namespace) -> int:
             graph = action_graph(plan, timed, k)
             for profile in PROFILES:
                 delays = delays_for(profile, k, args.seed + k, args.pause_units)
-                result = execute(plan, graph, delays)
+                run_graph, planned, rejected = graph, float(offline), None
+                ticks = action_ticks(delays.speeds)
+                if ticks is not None:
+                    paced = dag_schedule(plan, k, ticks=ticks)
+                    check = replay(plan, paced, k, ticks=ticks)
+                    rejected = None if check.ok else f'schedule rejected: {check.error}'
+                    run_graph = action_graph(plan, paced, k, ticks)
+                    planned = makespan(plan, paced, ticks) / TICKS
+                result = execute(plan, run_graph, delays)
                 ratio = result.makespan / offline if offline else 1.0
                 ok = (not result.stuck and result.reached_target and result.refused == 0
-                      and result.collisions.total == 0)
+                      and result.collisions.total == 0 and rejected is None)
                 clean = clean and ok
-                print(f'{name:>12} {k:>6} {profile:>7} {offline:>8} {result.makespan:>9.1f} '
-                      f'{ratio:>6.3f} {ratio / slowdown(delays, k):>6.3f} '
+                why = rejected or result.first_refusal or 'stalled'
+                print(f'{name:>12} {k:>6} {profile:>7} {offline:>8} {planned:>9.1f} '
+                      f'{result.makespan:>9.1f} {ratio:>6.3f} {ratio / slowdown(delays, k):>6.3f} '
                       f'{result.collisions.total:>10} {result.refused:>7} '
                       f'{result.steps_done:>4}/{len(plan.steps):<4}'
-                      + ('' if ok else f'  FAILED: {result.first_refusal or "stalled"}'))
+                      + ('' if ok else f'  FAILED: {why}'))
     return 0 if clean else 1

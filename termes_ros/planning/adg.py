@@ -3,8 +3,10 @@
 After Hoenig et al., "Persistent and robust execution of MAPF schedules in warehouses" (RA-L
 2019). A collision-free timed schedule (:func:`~termes_ros.planning.dag.dag_schedule`) gives
 every robot its own ordered actions (:func:`~termes_ros.planning.timing.actions` of its steps,
-in start order). An action *uses* cells: a move the cell it leaves and the cell it enters (grid
-cells only: the reservoir holds any number), a block operation the cell it acts on. An action
+in start order; a speed-aware schedule times them in ticks, each robot's actions as long as its
+pace, and the order on a cell is still the order of their starts, with the same one tie). An
+action *uses* cells: a move the cell it leaves and the cell it enters (grid cells only: the
+reservoir holds any number), a block operation the cell it acts on. An action
 of robot ``j`` waits until every action of another robot that uses one of its cells earlier in
 the schedule is done (ties at one time unit: the action leaving the cell first, the only tie a
 collision-free schedule allows). Robots run at their own pace otherwise.
@@ -24,6 +26,7 @@ more than ``index`` actions, so a robot need only hear how many actions the othe
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 from termes_ros.planning.plan import Cell, Plan
 from termes_ros.planning.simulate import GROUND
@@ -32,7 +35,8 @@ from termes_ros.planning.timing import BLOCK, MOVE, Action, Timed, actions
 
 @dataclass(frozen=True)
 class PlannedAction:
-    """One action of one robot: the step it belongs to, its scheduled time unit, the action,
+    """One action of one robot: the step it belongs to, its scheduled start (time unit, or
+    tick), the action,
     and the ``(robot, index)`` actions of other robots it waits for."""
 
     step: int
@@ -62,12 +66,14 @@ def cells_used(act: Action) -> tuple[Cell, ...]:
     return ()
 
 
-def action_graph(plan: Plan, timed: list[Timed], robots: int) -> ActionGraph:
+def action_graph(plan: Plan, timed: list[Timed], robots: int,
+                 ticks: Sequence[int] | None = None) -> ActionGraph:
     """The action dependency graph of ``timed`` (a valid, collision-free schedule of ``plan``
-    on ``robots`` robots). O(A log A) for A actions."""
+    on ``robots`` robots, with ``ticks`` per action of each robot if it has them: times are
+    then ticks, and actions are ordered by the tick they start). O(A log A) for A actions."""
     own: list[list[tuple[int, int, Action]]] = [[] for _ in range(robots)]
     for t in sorted(timed, key=lambda t: t.start):
-        for act in actions(plan.steps[t.step]):
+        for act in actions(plan.steps[t.step], 1 if ticks is None else ticks[t.robot]):
             own[t.robot].append((t.step, t.start + act.offset, act))
     uses = []
     for r, acts in enumerate(own):

@@ -30,6 +30,10 @@ of the two. Each step goes at the earliest time, from the latest start of
 its predecessors on, at which a robot is free and the checks pass. Such a time always exists:
 once everything placed is done, the cells the step uses hold exactly their sequential heights
 (every step that writes them earlier in the plan is placed, none later is), so it is legal then.
+
+Speeds. With robots of known, uneven speeds (``ticks`` per action per robot, the tick rules of
+:mod:`termes_ros.planning.timing`) every step is tried with its trajectory stretched to each pace
+present, and goes to the robot that finishes it first.
 """
 
 from __future__ import annotations
@@ -37,11 +41,12 @@ from __future__ import annotations
 from collections import Counter
 import bisect
 import heapq
+from typing import Mapping, Sequence
 
 from termes_ros.planning.plan import Cell, Plan, Step
 from termes_ros.planning.simulate import GROUND, action_error, move_error
 from termes_ros.planning.timing import (
-    BLOCK, MOVE, RESERVOIR, Action, Heights, Timed, actions, duration, makespan, positions)
+    BLOCK, MOVE, RESERVOIR, Action, Heights, Timed, actions, duration, makespan, occupancy)
 
 
 def dag_predecessors(plan: Plan) -> list[list[int]]:
@@ -147,6 +152,39 @@ class _Masks:
             bits |= (chunks.get(q + 1, 0) << (CHUNK - r)) & _FULL
         return bits
 
+    def spread(self, key: object, at: int, run: int) -> int:
+        """Bit ``j`` (``0 .. CHUNK - 1``) set when any of bits ``at + j .. at + j + run - 1`` of
+        ``key``'s mask is: :meth:`window` for a run of ``run`` consecutive offsets in one read
+        (``run`` at most :data:`CHUNK`)."""
+        if run == 1:
+            return self.window(key, at)
+        chunks = self.chunks.get(key)
+        if chunks is None:
+            return 0
+        q, r = divmod(at, CHUNK)
+        bits = (chunks.get(q, 0) | chunks.get(q + 1, 0) << CHUNK
+                | chunks.get(q + 2, 0) << 2 * CHUNK) >> r
+        cover = 1
+        while cover < run:  # after this, bit j holds the OR of bits j .. j + cover - 1
+            shift = min(cover, run - cover)
+            bits |= bits >> shift
+            cover += shift
+        return bits & _FULL
+
+
+def _runs(where: list[tuple[int, Cell]]) -> list[tuple[int, int, Cell]]:
+    """``where`` as runs ``(first offset, length, cell)`` of consecutive offsets on one cell."""
+    open_runs: dict[Cell, list[int]] = {}
+    runs: list[list] = []
+    for k, cell in where:
+        run = open_runs.get(cell)
+        if run is not None and run[0] + run[1] == k:
+            run[1] += 1
+        else:
+            run = open_runs[cell] = [k, 1, cell]
+            runs.append(run)
+    return [(k, n, cell) for k, n, cell in runs]
+
 
 class _Timeline:
     """Everything scheduled so far: block operations per cell, robot positions, edge crossings.
@@ -205,33 +243,46 @@ class _Timeline:
                                 self.entries) is None
         return True
 
-    def conflicts(self, where: list[tuple[int, Cell]], acts: list[Action], t0: int) -> int:
+    def conflicts(self, where: list[tuple[int, Cell]], acts: list[Action], t0: int,
+                  ticks: int = 1) -> int:
         """The start times ``t0 .. t0 + CHUNK - 1`` at which a step cannot go whatever the
         heights, as a bit mask (bit ``j``: start ``t0 + j``): a second block operation on its
-        target in one unit and, with collisions, a vertex or swap conflict, a robot on a cell
+        target at once and, with collisions, a vertex or swap conflict, a robot on a cell
         while it changes, or anybody on the target while its block operation changes it.
-        O(L) window reads.
+        ``ticks``: per action of the robot (on the grid a swap of moves of more than one tick is
+        also a vertex conflict, so only a move to or from the ground, which holds any number of
+        robots, checks every tick of its crossing). O(L) window reads, one per run of ticks on a
+        cell (:meth:`_Masks.spread`).
         """
         block = next(a for a in acts if a.kind == BLOCK)
         target, slot = block.dst, t0 + block.offset
-        bad = self.written.window(target, slot)
+        bad = self.written.spread(target, slot, ticks)
         if self.collisions:
             blocked, crossings, occupied = self.blocked, self.crossings, self.occupied
-            for k, cell in where:
-                bad |= blocked.window(cell, t0 + k)
+            if ticks == 1:  # runs are short: one read per position is cheaper
+                for k, cell in where:
+                    bad |= blocked.window(cell, t0 + k)
+            else:
+                for k, run, cell in _runs(where):
+                    bad |= blocked.spread(cell, t0 + k, run)
             for act in acts:
-                if act.kind == MOVE:
+                if act.kind != MOVE:
+                    continue
+                if ticks > 1 and (act.src is GROUND or act.dst is GROUND):
+                    bad |= crossings.spread((act.dst, act.src), t0 + act.offset, ticks)
+                else:
                     bad |= crossings.window((act.dst, act.src), t0 + act.offset)
-            bad |= occupied.window(target, slot) | occupied.window(target, slot + 1)
+            bad |= occupied.spread(target, slot, ticks + 1)
         return bad
 
-    def fits(self, i: int, start: int, acts: list[Action]) -> bool:
+    def fits(self, i: int, start: int, acts: list[Action], ticks: int = 1) -> bool:
         """Whether step ``i``'s actions are legal by the heights if it starts at ``start``, and
-        its block operation breaks no already scheduled action (:meth:`conflicts` did the rest).
+        its block operation (its cell changing in its last tick) breaks no already scheduled
+        action (:meth:`conflicts` did the rest).
         """
         block = next(a for a in acts if a.kind == BLOCK)
         step = self.plan.steps[i]
-        slot = start + block.offset
+        slot = start + block.offset + ticks - 1
         target = block.dst
         self._write(target, slot, step.delta)
         ok = (all(self.legal(i, a, start + a.offset) for a in acts)
@@ -259,8 +310,9 @@ class _Timeline:
         for j in range(k, len(heights)):
             heights[j] += delta
 
-    def book(self, i: int, start: int, where: list, acts: list[Action]) -> None:
-        """Record step ``i`` started at ``start`` (after :meth:`fits` said yes)."""
+    def book(self, i: int, start: int, where: list, acts: list[Action], ticks: int = 1) -> None:
+        """Record step ``i`` started at ``start``, ``ticks`` per action (after :meth:`fits` said
+        yes)."""
         occupied, blocked = self.occupied, self.blocked
         visits: dict[Cell, int] = {}
         for k, cell in where:
@@ -274,19 +326,19 @@ class _Timeline:
             if act.kind == RESERVOIR:
                 continue
             if act.kind == MOVE:
-                self.crossings.add((act.src, act.dst), slot, 1)
+                self.crossings.add((act.src, act.dst), slot, (1 << ticks) - 1)
             else:
-                self._write(act.dst, slot, self.plan.steps[i].delta)
-                self.written.add(act.dst, slot, 1)
-                blocked.add(act.dst, slot, 3)
+                self._write(act.dst, slot + ticks - 1, self.plan.steps[i].delta)
+                self.written.add(act.dst, slot, (1 << ticks) - 1)
+                blocked.add(act.dst, slot, (1 << ticks + 1) - 1)
             for cell in (act.src, act.dst):
                 if cell in self.targets:
                     bisect.insort(self.touches.setdefault(cell, []), (slot, i, act))
 
 
-def _on_grid(step: Step) -> list[tuple[int, Cell]]:
-    """The step's ``(offset, cell)`` positions on the grid."""
-    return [(k, c) for k, c in enumerate(positions(step)) if c is not GROUND]
+def _on_grid(step: Step, ticks: int = 1) -> list[tuple[int, Cell]]:
+    """The step's ``(offset, cell)`` positions on the grid, ``ticks`` per action."""
+    return occupancy(step, ticks)
 
 
 def _first_clear(mask: int, j: int) -> int:
@@ -295,17 +347,19 @@ def _first_clear(mask: int, j: int) -> int:
     return j + (free & -free).bit_length() - 1
 
 
-def _free_robot(busy: list[list[tuple[int, int]]], start: int,
-                end: int) -> tuple[int | None, int]:
-    """A robot with nothing to do during ``[start, end)``, and ``start``; if there is none, None
-    and the soonest later start at which one may be. O(robots log steps).
+def _free_robot(busy: list[list[tuple[int, int]]], start: int, end: int,
+                robots: Sequence[int] | None = None) -> tuple[int | None, int]:
+    """A robot (of ``robots``, default all) with nothing to do during ``[start, end)``, and
+    ``start``; if there is none, None and the soonest later start at which one may be.
+    O(robots log steps).
 
     For each robot the first busy span that meets ``[start, end)`` still meets the window
     shifted by less than the time to its end, so no start before the soonest of those ends can
     find a robot free: the caller may skip to it.
     """
     soonest = None
-    for robot, spans in enumerate(busy):
+    for robot, spans in (enumerate(busy) if robots is None
+                         else ((r, busy[r]) for r in robots)):
         k = bisect.bisect_left(spans, (start, start))
         if k and spans[k - 1][1] > start:
             blocked_until = spans[k - 1][1]
@@ -321,15 +375,43 @@ Trajectory = tuple[list[Action], list[tuple[int, Cell]], int]
 """A step's actions, its positions on the grid (:func:`_on_grid`) and its duration."""
 
 
-def step_trajectories(plan: Plan) -> list[Trajectory]:
-    """Every step's :data:`Trajectory`, by step id. O(total path length)."""
-    return [(actions(s), _on_grid(s), duration(s)) for s in plan.steps]
+def step_trajectories(plan: Plan, ticks: int = 1) -> list[Trajectory]:
+    """Every step's :data:`Trajectory` at ``ticks`` per action, by step id. O(total path length
+    times ticks)."""
+    return [(actions(s, ticks), _on_grid(s, ticks), duration(s, ticks)) for s in plan.steps]
+
+
+def _earliest(timeline: _Timeline, i: int, trajectory: Trajectory, ticks: int, base: int,
+              busy: list[list[tuple[int, int]]], robots: Sequence[int] | None, horizon: int,
+              finish_before: int | None) -> tuple[int, int] | None:
+    """The earliest start from ``base`` on at which one of ``robots`` is free and the timeline
+    accepts step ``i`` with ``trajectory``, and that robot; None if it cannot finish before
+    ``finish_before``."""
+    acts, where, length = trajectory
+    t = base
+    bad = timeline.conflicts(where, acts, base, ticks)  # starts base .. base + CHUNK - 1
+    while True:
+        j = _first_clear(bad, t - base)
+        if j >= CHUNK:  # no start left in this window: read the next one
+            t = base = base + j
+            bad = timeline.conflicts(where, acts, base, ticks)
+            continue
+        t = base + j
+        if finish_before is not None and t + length >= finish_before:
+            return None
+        robot, free_at = _free_robot(busy, t, t + length, robots)
+        if robot is not None and timeline.fits(i, t, acts, ticks):
+            return t, robot
+        if t > horizon:
+            raise RuntimeError(f'step {i} fits nowhere up to time {t}')
+        t = t + 1 if robot is not None else free_at
 
 
 def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
                   collisions: bool = True, priority: list[int] | None = None,
-                  trajectories: list[Trajectory] | None = None,
-                  start: Heights | None = None) -> list[Timed]:
+                  trajectories: Mapping[int, list[Trajectory]] | None = None,
+                  start: Heights | None = None,
+                  ticks: Sequence[int] | None = None) -> list[Timed]:
     """Schedule the plan on ``robots`` robots under the DAG rules (module docstring).
 
     Returns one :class:`Timed` per step, indexed by step id. Steps are placed one at a time in
@@ -340,8 +422,12 @@ def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
     L cells rules out every start that collides (:meth:`_Timeline.conflicts`); each remaining
     try costs O(L log W) physics checks for W block operations per cell. With
     ``collisions=False`` robots are ghosts to each other (the paper's model): only the heights
-    are checked. ``trajectories``: the plan's :func:`step_trajectories`, if known. ``start``:
-    the heights at time 0 (default all 0), for the rest of a build begun earlier.
+    are checked. ``trajectories``: the plan's :func:`step_trajectories` by ticks per action,
+    if known. ``start``: the heights at time 0 (default all 0), for the rest of a build begun
+    earlier. ``ticks``: each robot's ticks per action (:func:`~termes_ros.planning.timing.
+    action_ticks`; times are then ticks): a step goes to the robot that finishes it first,
+    found per group of robots of one pace, fastest first (a slower group is searched only up
+    to the best finish so far), so the cost grows with the number of paces and the ticks.
     """
     n = len(plan.steps)
     if preds is None:
@@ -354,34 +440,34 @@ def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
             succs[p].append(i)
     ready = [(-level[i], i) for i in range(n) if not waiting[i]]
     heapq.heapify(ready)
+    paces: list[tuple[int, Sequence[int] | None]] = [(1, None)]
+    if ticks is not None:
+        paces = [(d, [r for r in range(robots) if ticks[r] == d]) for d in sorted(set(ticks))]
     if trajectories is None:
-        trajectories = step_trajectories(plan)
+        trajectories = {}
+    trajectories = {d: trajectories.get(d) or step_trajectories(plan, d) for d, _ in paces}
     timeline = _Timeline(plan, collisions, start)
     busy: list[list[tuple[int, int]]] = [[] for _ in range(robots)]
     out: list[Timed | None] = [None] * n
     horizon = 0
     while ready:
         i = heapq.heappop(ready)[1]
-        acts, where, length = trajectories[i]
-        t = base = max((out[p].start for p in preds[i]), default=0)
-        bad = timeline.conflicts(where, acts, base)  # starts base .. base + CHUNK - 1
-        while True:
-            j = _first_clear(bad, t - base)
-            if j >= CHUNK:  # no start left in this window: read the next one
-                t = base = base + j
-                bad = timeline.conflicts(where, acts, base)
-                continue
-            t = base + j
-            robot, free_at = _free_robot(busy, t, t + length)
-            if robot is not None and timeline.fits(i, t, acts):
-                break
-            if t > horizon:
-                raise RuntimeError(f'step {i} fits nowhere up to time {t}')
-            t = t + 1 if robot is not None else free_at
-        timeline.book(i, t, where, acts)
-        bisect.insort(busy[robot], (t, t + length))
+        base = max((out[p].start for p in preds[i]), default=0)
+        best: tuple[int, int, int, int] | None = None  # finish, start, robot, ticks
+        for d, members in paces:
+            if best is not None and base + trajectories[d][i][2] >= best[0]:
+                continue  # this pace cannot finish first
+            found = _earliest(timeline, i, trajectories[d][i], d, base, busy, members, horizon,
+                              None if best is None else best[0])
+            if found is not None:
+                best = (found[0] + trajectories[d][i][2], found[0], found[1], d)
+        assert best is not None  # the first pace has no finish to beat
+        finish, t, robot, d = best
+        acts, where, length = trajectories[d][i]
+        timeline.book(i, t, where, acts, d)
+        bisect.insort(busy[robot], (t, finish))
         out[i] = Timed(i, robot, t)
-        horizon = max(horizon, t + length)
+        horizon = max(horizon, finish)
         for s in succs[i]:
             waiting[s] -= 1
             if not waiting[s]:
@@ -390,16 +476,20 @@ def list_schedule(plan: Plan, robots: int, preds: list[list[int]] | None = None,
 
 
 def dag_schedule(plan: Plan, robots: int, collisions: bool = True,
-                 start: Heights | None = None) -> list[Timed]:
+                 start: Heights | None = None,
+                 ticks: Sequence[int] | None = None) -> list[Timed]:
     """The shorter of two list schedules: critical-path priority, and plan order (from the
-    heights ``start``, default all 0).
+    heights ``start``, default all 0; ``ticks``: each robot's ticks per action, see
+    :func:`list_schedule`).
 
     Neither priority wins everywhere (list scheduling has anomalies); trying both costs twice
     the time and gains a few percent on the building models.
     """
     preds = dag_predecessors(plan)
-    trajectories = step_trajectories(plan)
+    paces = {1} if ticks is None else set(ticks)
+    trajectories = {d: step_trajectories(plan, d) for d in paces}
     plan_order = [-i for i in range(len(plan.steps))]
-    options = [list_schedule(plan, robots, preds, collisions, priority, trajectories, start)
+    options = [list_schedule(plan, robots, preds, collisions, priority, trajectories, start,
+                             ticks)
                for priority in (None, plan_order)]
-    return min(options, key=lambda timed: makespan(plan, timed))
+    return min(options, key=lambda timed: makespan(plan, timed, ticks))

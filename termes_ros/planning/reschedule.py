@@ -14,14 +14,14 @@ the steps left on the heights given.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Collection, Optional
+from typing import Collection, Optional, Sequence
 
 from termes_ros.planning.adg import action_graph
 from termes_ros.planning.dag import dag_schedule
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan
 from termes_ros.planning.simulate import simulate_steps
-from termes_ros.planning.timing import Heights, makespan, replay
+from termes_ros.planning.timing import Heights, TICKS, action_ticks, makespan, replay
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,8 @@ class RobotPart:
 
 @dataclass(frozen=True)
 class RobotParts:
-    """A schedule of the steps left, per robot slot, and its offline makespan (time units)."""
+    """A schedule of the steps left, per robot slot, and its offline makespan (time units,
+    rounded up for a speed-aware schedule)."""
 
     parts: tuple[RobotPart, ...]
     makespan: int
@@ -68,24 +69,33 @@ def rest_error(plan: Plan, done: Collection[int], heights: Heights) -> Optional[
     return result.error
 
 
-def schedule_rest(plan: Plan, done: Collection[int], heights: Heights,
-                  robots: int) -> RobotParts:
+def schedule_rest(plan: Plan, done: Collection[int], heights: Heights, robots: int,
+                  speeds: Optional[Sequence[float]] = None) -> RobotParts:
     """A collision-free schedule of the steps not in ``done`` over ``robots`` robots, starting
     from ``heights`` with every robot at the reservoir, as per-robot parts of its action
-    dependency graph. Checked by the referee; TermesInputError when the steps left cannot run
-    from ``heights``. Costs one DAG schedule of the steps left.
+    dependency graph. ``speeds``: the robots' nominal speed factors, by slot (default all 1): the
+    schedule then gives more work to faster robots (:func:`~termes_ros.planning.timing.
+    action_ticks`). Checked by the referee; TermesInputError when the steps left cannot run
+    from ``heights`` or the speeds do not fit. Costs one DAG schedule of the steps left (more
+    with uneven speeds: :func:`~termes_ros.planning.dag.list_schedule`).
     """
     if robots < 1:
         raise TermesInputError(f'robot count must be at least 1, got {robots}')
+    if speeds is not None and len(speeds) != robots:
+        raise TermesInputError(f'{len(speeds)} speed factors for {robots} robots')
+    try:
+        ticks = action_ticks(speeds)
+    except ValueError as exc:
+        raise TermesInputError(str(exc)) from None
     err = rest_error(plan, done, heights)
     if err:
         raise TermesInputError(err)
     rest, ids = remaining_plan(plan, done)
-    timed = dag_schedule(rest, robots, start=heights)
-    check = replay(rest, timed, robots, start=heights)
+    timed = dag_schedule(rest, robots, start=heights, ticks=ticks)
+    check = replay(rest, timed, robots, start=heights, ticks=ticks)
     if not check.ok:
         raise TermesInputError(f'the schedule of the steps left is invalid: {check.error}')
-    graph = action_graph(rest, timed, robots)
+    graph = action_graph(rest, timed, robots, ticks)
     parts = []
     for acts in graph.robots:
         steps: list[int] = []
@@ -95,4 +105,5 @@ def schedule_rest(plan: Plan, done: Collection[int], heights: Heights,
                 steps.append(ids[act.step])
             waits.extend((k, slot, index) for slot, index in act.waits_for)
         parts.append(RobotPart(tuple(steps), tuple(waits)))
-    return RobotParts(tuple(parts), makespan(rest, timed))
+    span = makespan(rest, timed, ticks)
+    return RobotParts(tuple(parts), span if ticks is None else -(-span // TICKS))
