@@ -11,6 +11,7 @@ from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan, Step
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.reschedule import schedule_rest
+from termes_ros.planning.simulate import GROUND
 from termes_ros.planning.structure import load_structure, random_structure
 from termes_ros.planning.timing import action_ticks, makespan, occupancy, positions, replay
 from termes_ros.planning.timing import TICKS, Timed
@@ -33,7 +34,7 @@ def test_action_ticks_from_speeds():
 
 def test_one_tick_per_action_is_the_unit_time_model():
     for s in CASTLE.steps[:20]:
-        assert occupancy(s) == [(k, c) for k, c in enumerate(positions(s)) if c is not None]
+        assert occupancy(s) == [(k, c) for k, c in enumerate(positions(s)) if c is not GROUND]
     assert dag_schedule(SMALL, 3, ticks=[1, 1, 1]) == dag_schedule(SMALL, 3)
 
 
