@@ -100,9 +100,9 @@ class Team:
         team = self
 
         class Link(LocalCoordinatorLink):
-            def register(self, plan, resuming):
+            def register(self, plan, resuming, speed):
                 with team.lock:
-                    return super().register(plan, resuming)
+                    return super().register(plan, resuming, speed)
 
             def claim(self, *args):
                 with team.lock:
@@ -140,7 +140,7 @@ class Team:
                 self.world.retire(rid)
             job = c.revision_job()
         if job is not None:
-            parts = schedule_rest(job.plan, job.done, job.heights, len(job.robots))
+            parts = schedule_rest(job.plan, job.done, job.heights, len(job.robots), job.speeds)
             with self.lock:
                 c.adopt_revision(job.robots, parts)
         revision = c.graph.revision

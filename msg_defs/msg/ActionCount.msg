@@ -1,6 +1,6 @@
 # How many actions of a schedule revision one robot has completed; published by its agent on
-# /termes/action_counts (RELIABLE + TRANSIENT_LOCAL) after every action. Other robots start the
-# actions that wait for it when its count passes them.
+# /termes/action_counts (RELIABLE + TRANSIENT_LOCAL) after every action another robot waits for,
+# and when it stops. Other robots start the actions that wait for it when its count passes them.
 std_msgs/Header header
 string robot_id
 # The revision (ScheduleRevision.epoch and .number) the count belongs to.

@@ -3,13 +3,15 @@
 For every robot count and delay profile (:mod:`termes_ros.cli.execution_setup`) a team build
 (:func:`~termes_ros.cli.team_run.run_team`: world, coordinator, planner and one agent process
 per robot, localhost-only DDS) runs under dag rules, every action taking ``--unit`` seconds at
-speed 1 (the agents' ``speed_factor`` and pause parameters give the profile). Per run: the
-offline makespan of the first revision (time units), the live makespan (the build's time from
-the first revision to the last step done, in units), their ratio and the ratio scaled as in
-``bench execution``, the collisions the observer saw, the actions the world refused, the steps
-done. The difference to ``bench execution`` (the same protocol in simulated time) is the cost of
-the real transport: one world request per action, the counts on a topic. Exit code 1 if a run
-is not clean (a collision, a refusal, a step not done once, the target missed).
+speed 1 (the agents' ``speed_factor`` and pause parameters give the profile; the robots tell
+the coordinator their speed when they register, so its schedule gives faster robots more work).
+Per run: the offline makespan for robots at speed 1 and the planned makespan of the first
+revision (time units), the live makespan (the build's time from the first revision to the last
+step done, in units), live / offline and that ratio scaled as in ``bench execution``, the
+collisions the observer saw, the actions the world refused, the steps done. The difference to
+``bench execution`` (the same protocol in simulated time) is the cost of the real transport:
+one world request per action, the counts on a topic. Exit code 1 if a run is not clean (a
+collision, a refusal, a step not done once, the target missed).
 """
 
 from __future__ import annotations
@@ -48,18 +50,21 @@ def _run(args: argparse.Namespace) -> int:
     if any(k < 1 for k in args.robots) or not args.unit > 0 or args.pause_units < 0:
         raise SystemExit('error: robots must be >= 1, --unit > 0 and --pause-units >= 0')
     structure = load_structure(args.structure)
-    print(f'{"robots":>6} {"delays":>7} {"offline":>8} {"live":>9} {"ratio":>6} {"scaled":>6} '
-          f'{"collisions":>10} {"refused":>7} {"steps":>9}')
+    print(f'{"robots":>6} {"delays":>7} {"offline":>8} {"planned":>8} {"live":>9} {"ratio":>6} '
+          f'{"scaled":>6} {"collisions":>10} {"refused":>7} {"steps":>9}')
     clean = True
     for k in args.robots:
         plan = make_plan(structure, tree=tree_for_team('', k))
-        offline = schedule_rest(plan, set(), np.zeros(plan.shape, dtype=int), k).makespan
+        ground = np.zeros(plan.shape, dtype=int)
+        offline = schedule_rest(plan, set(), ground, k).makespan
         for profile in args.profiles:
             delays = delays_for(profile, k, args.seed + k, args.pause_units)
+            speeds = [delays.speed(r) for r in range(k)]
+            planned = schedule_rest(plan, set(), ground, k, speeds).makespan
             opts = TeamOptions(args.structure, k, args.rules, domain_id=args.domain_id,
                                move_seconds=args.unit, pickup_seconds=args.unit,
                                drop_seconds=args.unit,
-                               speed_factors=tuple(delays.speed(r) for r in range(k)),
+                               speed_factors=tuple(speeds),
                                pause_probability=delays.pause_probability,
                                pause_seconds=delays.pause_units * args.unit,
                                timeout=args.timeout,
@@ -69,7 +74,7 @@ def _run(args: argparse.Namespace) -> int:
             live = s.build_seconds / args.unit
             ratio = live / offline if offline else 1.0
             clean = clean and s.ok
-            print(f'{k:>6} {profile:>7} {offline:>8} {live:>9.1f} {ratio:>6.3f} '
+            print(f'{k:>6} {profile:>7} {offline:>8} {planned:>8} {live:>9.1f} {ratio:>6.3f} '
                   f'{ratio / slowdown(delays, k):>6.3f} {len(s.collisions_seen):>10} '
                   f'{s.refused_actions:>7} {s.steps_done:>4}/{s.steps_total:<4}'
                   + ('' if s.ok else f'  FAILED: {s.error or "not clean"}'), flush=True)

@@ -37,9 +37,9 @@ REVISION_WAIT_SECONDS = 0.5
 class CoordinatorLink(Protocol):
     """The coordinator's services as one robot sees them (None: no answer in time)."""
 
-    def register(self, plan_id: str, resuming: bool) -> Optional[Registration]:
+    def register(self, plan_id: str, resuming: bool, speed: float) -> Optional[Registration]:
         """Join and get a session; ``resuming``: this robot keeps its place in the schedule
-        (only its session was lost)."""
+        (only its session was lost); ``speed``: its nominal speed factor."""
 
     def claim(self, session: str, request_id: int, wait_seconds: float) -> Optional[Assignment]:
         """Ask for the next step, letting the coordinator hold the answer ``wait_seconds``."""
@@ -223,7 +223,8 @@ class Agent:
                   steps_done=self.state.steps_done + 1)
 
     def _register(self) -> bool:
-        registration = self._coordinator.register(self.state.plan_id, self._registered)
+        registration = self._coordinator.register(self.state.plan_id, self._registered,
+                                                  self._driver.speed_factor)
         if registration is None or not registration.accepted:
             self._set(mode=RobotMode.WAITING, detail=registration.reason if registration
                       else 'coordinator not answering')
@@ -321,9 +322,9 @@ class LocalCoordinatorLink:
         self._coordinator = coordinator
         self._robot_id = robot_id
 
-    def register(self, plan_id: str, resuming: bool) -> Registration:
+    def register(self, plan_id: str, resuming: bool, speed: float) -> Registration:
         """See :meth:`CoordinatorLink.register`."""
-        return self._coordinator.register(self._robot_id, plan_id, resuming)
+        return self._coordinator.register(self._robot_id, plan_id, resuming, speed)
 
     def claim(self, session: str, request_id: int, wait_seconds: float) -> Assignment:
         """See :meth:`CoordinatorLink.claim` (never holds: the caller is the only thread)."""

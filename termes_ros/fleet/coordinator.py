@@ -73,12 +73,14 @@ class WorldRecord:
 @dataclass(frozen=True)
 class RevisionJob:
     """The inputs of the next revision (dag rules): the plan, the steps done and the heights
-    the world shows, and the robots to share the steps left (slot order)."""
+    the world shows, and the robots to share the steps left (slot order) with their nominal
+    speed factors."""
 
     plan: Plan
     done: frozenset[int]
     heights: list[list[int]]
     robots: tuple[str, ...]
+    speeds: tuple[float, ...]
 
 
 WorldFn = Callable[[], Optional[WorldRecord]]
@@ -165,6 +167,7 @@ class _Robot:
     expires: float
     last_request: int = -1
     step_id: Optional[int] = None
+    speed: float = 1.0
 
 
 class Coordinator:
@@ -292,15 +295,18 @@ class Coordinator:
 
     # -- robots ---------------------------------------------------------------------------
 
-    def register(self, robot_id: str, plan_id_hint: str = '',
-                 resuming: bool = False) -> Registration:
+    def register(self, robot_id: str, plan_id_hint: str = '', resuming: bool = False,
+                 speed: float = 1.0) -> Registration:
         """Give ``robot_id`` a fresh session; a re-registering robot ends its old one.
 
         The step the old session held (the robot restarted, or its report was refused) is
         orphaned and reconciled with the world, never handed back blindly: the robot may or may
         not have moved its block. Under dag rules a robot that joins, or a member of the
         running revision that comes back not ``resuming`` (a new process), starts a drain.
+        ``speed``: the robot's nominal speed factor (a finite number > 0), for the schedules.
         """
+        if not (0 < speed < float('inf')):
+            return Registration(False, f'speed factor must be a finite number > 0, got {speed}')
         if not robot_id or len(robot_id) > ROBOT_ID_MAX or not robot_id.isprintable():
             return Registration(False, f'robot id must be 1..{ROBOT_ID_MAX} printable '
                                        'characters')
@@ -312,7 +318,8 @@ class Coordinator:
         old = self._robots.get(robot_id)
         if old is not None and old.step_id is not None and self._build is not None:
             self._build.orphan(old.step_id, self._clock())
-        self._robots[robot_id] = _Robot(secrets.token_hex(8), self._clock() + self.lease_seconds)
+        self._robots[robot_id] = _Robot(secrets.token_hex(8), self._clock() + self.lease_seconds,
+                                        speed=float(speed))
         self._known.add(robot_id)
         if self._graph is not None:
             self._graph.joined(robot_id, resuming)
@@ -571,7 +578,8 @@ class Coordinator:
             return None
         graph.cutting()
         done = frozenset(sid for sid in record.done_by if build.has_step(sid))
-        return RevisionJob(build.plan, done, record.heights, live)
+        return RevisionJob(build.plan, done, record.heights, live,
+                           tuple(self._robots[rid].speed for rid in live))
 
     def adopt_revision(self, robots: tuple[str, ...], parts: RobotParts) -> Revision:
         """The next revision, as :meth:`revision_job` asked: ``robots[slot]`` runs

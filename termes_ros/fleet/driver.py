@@ -111,6 +111,9 @@ class RobotDriver(ABC):
     whole_steps = False
     """Whether :meth:`run_step` runs a step as one indivisible request (actions that take no
     time) rather than as its calls one by one."""
+    speed_factor = 1.0
+    """The robot's nominal speed: its actions take ``1 / speed_factor`` of a nominal action's
+    time (what the schedule is told)."""
 
     @abstractmethod
     def move_to(self, cell: Cell) -> Outcome:
@@ -183,6 +186,7 @@ class SimulatedDriver(RobotDriver):
         self._sleep = sleep
         self._world_step = world_step if pace.instant else None
         self.whole_steps = self._world_step is not None
+        self.speed_factor = pace.speed_factor
 
     def run_step(self, step: Step) -> StepOutcome:
         """One request for the whole step when actions take no time, else action by action."""

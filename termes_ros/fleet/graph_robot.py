@@ -4,9 +4,10 @@ The coordinator publishes revisions (:mod:`termes_ros.fleet.graph_run`); each ro
 part of the running one: its steps' actions in order (the driver calls of
 :func:`~termes_ros.fleet.driver.driver_calls`, one per time unit of the schedule), each once
 every action it waits for is done, which it learns from the other robots' published counts of
-completed actions (:class:`Board`). After each action it publishes its own count. Nobody is asked
-for anything when a robot has nothing to wait for, and a wait ends on the count that releases it
-(a condition variable, no polling of a central node).
+completed actions (:class:`Board`). After each action another robot waits for, it publishes its
+own count (and when it stops). Nobody is asked for anything when a robot has nothing to wait
+for, and a wait ends on the count that releases it (a condition variable, no polling of a
+central node).
 
 A wait is *void* when its action will never happen: the robot that owes it is gone (the
 draining revision names it) or stopped short of it. A robot whose next action meets a void wait
@@ -193,6 +194,10 @@ class Follower:
         waits: dict[int, list[tuple[str, int]]] = {}
         for action, other, index in part.waits:
             waits.setdefault(action, []).append((revision.robots[other], index))
+        # the count is published when it passes an action another robot waits for (and at the
+        # end): other counts release nobody
+        awaited = {index for p in revision.parts.parts for _, other, index in p.waits
+                   if other == slot}
         done = 0
         outcome = 'done'
         sid, block_moved = None, False
@@ -210,14 +215,16 @@ class Follower:
                         for k in range(done, done + len(calls))):
                     block_moved = self._run_whole(step)
                     done += len(calls)
-                    self._count(revision, done, False)
+                    if not awaited.isdisjoint(range(done - len(calls), done)):
+                        self._count(revision, done, False)
                 else:
                     for name, kwargs in calls:
                         self._await(revision, waits.get(done, ()))
                         self._act(name, kwargs)
                         done += 1
                         block_moved = done - first > block
-                        self._count(revision, done, False)
+                        if done - 1 in awaited:
+                            self._count(revision, done, False)
                 self._on_step(sid, False)
                 sid = None
         except _Void as void:

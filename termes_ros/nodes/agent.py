@@ -155,11 +155,11 @@ class RosCoordinatorLink:
         self._services = services
         self._robot_id = robot_id
 
-    def register(self, plan_id: str, resuming: bool) -> Optional[Registration]:
+    def register(self, plan_id: str, resuming: bool, speed: float) -> Optional[Registration]:
         """Join through the RegisterRobot service."""
         services = self._services
         answer = services.call(services.register, RegisterRobot.Request(
-            robot_id=self._robot_id, plan_id=plan_id, resuming=resuming))
+            robot_id=self._robot_id, plan_id=plan_id, resuming=resuming, speed_factor=speed))
         if answer is None:
             return None
         return Registration(answer.accepted, answer.reason, answer.session, answer.plan_id,

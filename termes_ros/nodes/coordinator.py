@@ -256,7 +256,7 @@ class CoordinatorNode(Node):
 
     def _on_register(self, request: RegisterRobot.Request, response: RegisterRobot.Response):
         registration = self.coordinator.register(request.robot_id, request.plan_id,
-                                                 request.resuming)
+                                                 request.resuming, request.speed_factor or 1.0)
         response.accepted, response.reason = registration.accepted, registration.reason
         response.session, response.plan_id = registration.session, registration.plan_id
         response.lease = duration_msg(registration.lease_seconds)
@@ -369,7 +369,8 @@ class CoordinatorNode(Node):
             job = self.coordinator.revision_job()
             if job is not None:
                 self._cut = (job, self._cutter.submit(schedule_rest, job.plan, job.done,
-                                                      job.heights, len(job.robots)))
+                                                      job.heights, len(job.robots),
+                                                      job.speeds))
         elif self._cut[1].done():
             job, future = self._cut
             self._cut = None
