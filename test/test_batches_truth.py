@@ -86,11 +86,12 @@ def test_an_agent_registered_before_the_plan_keeps_its_plan_id_when_finished():
 
 @pytest.fixture
 def team_graph(ros_env):
-    """Planner (castle on mst, cut for 2 robots), coordinator (long leases) and world spinning."""
+    """Planner (castle on mst, cut for 2 robots, paper rules), coordinator (long leases) and
+    world spinning."""
     yield from spinning(lambda context: [
         PlannerNode(context=context, parameter_overrides=[
             Parameter('structure', value='castle'), Parameter('robots', value=2),
-            Parameter('tree', value='mst')]),
+            Parameter('tree', value='mst'), Parameter('rules', value='paper')]),
         CoordinatorNode(context=context, parameter_overrides=[
             Parameter('lease_seconds', value=60.0)]),
         WorldNode(context=context)])

@@ -24,6 +24,7 @@ from typing import Iterator
 
 import pytest
 
+from termes_ros.cli.netns import delete_namespaces, kill_inside
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.structure import load_structure
 
@@ -92,21 +93,8 @@ class Hosts:
     def remove(self) -> None:
         """Kill every process group started, then anything left in the namespaces, then
         delete the namespaces (their veths and bridge go with them)."""
-        for proc in self.procs:
-            if proc.poll() is None:
-                try:
-                    os.killpg(proc.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-                proc.wait()
-        for ns in self._made:
-            for pid in _ip('netns', 'pids', ns).stdout.split():
-                try:
-                    os.kill(int(pid), signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-        for ns in self._made:
-            _ip('netns', 'delete', ns)
+        kill_inside(self.procs, self._made)
+        delete_namespaces(self._made)
 
 
 @pytest.fixture

@@ -168,25 +168,36 @@ class DelayedLink:
         return self.stats
 
     def _remove(self) -> None:
-        for proc in self.procs:
-            if proc.poll() is None:
-                try:
-                    os.killpg(proc.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-                proc.wait()
-        for ns in self._made:
-            pids = subprocess.run(['ip', 'netns', 'pids', ns], capture_output=True,
-                                  text=True).stdout.split()
-            for pid in pids:
-                try:
-                    os.kill(int(pid), signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
+        kill_inside(self.procs, self._made)
         self.stop_relay()
-        for ns in self._made:
-            subprocess.run(['ip', 'netns', 'delete', ns], capture_output=True)
+        delete_namespaces(self._made)
         self._made = []
+
+
+def kill_inside(procs: Sequence[subprocess.Popen], namespaces: Sequence[str]) -> None:
+    """Kill the process group of every process in ``procs`` still running, then any process
+    left in ``namespaces`` (nothing a test or bench started outlives its hosts)."""
+    for proc in procs:
+        if proc.poll() is None:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            proc.wait()
+    for ns in namespaces:
+        pids = subprocess.run(['ip', 'netns', 'pids', ns], capture_output=True,
+                              text=True).stdout.split()
+        for pid in pids:
+            try:
+                os.kill(int(pid), signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+def delete_namespaces(namespaces: Sequence[str]) -> None:
+    """Delete ``namespaces`` (their veths and devices go with them); a missing one is fine."""
+    for ns in namespaces:
+        subprocess.run(['ip', 'netns', 'delete', ns], capture_output=True)
 
 
 @dataclass
