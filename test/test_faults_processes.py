@@ -110,8 +110,8 @@ def test_two_planners_started_together_give_one_plan_and_a_reported_refusal(
     try:
         nodes.start('world', 'world')
         nodes.start('coordinator', 'coordinator')
-        for robot in ROBOTS:
-            nodes.start(robot, 'agent', ns=robot)
+        for robot in ROBOTS:  # timed robots: the build lasts long enough to watch its progress
+            nodes.start(robot, 'agent', 'move_seconds:=0.01', ns=robot)
         nodes.start('castle', 'planner', 'structure:=castle', f'robots:={len(ROBOTS)}')
         nodes.start('towers', 'planner', 'structure:=four_towers', f'robots:={len(ROBOTS)}')
         watch.wait(lambda: len(watch.plans) == 2 and watch.finished() is not None)

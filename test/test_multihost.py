@@ -158,7 +158,8 @@ def test_build_over_subnet_discovery(hosts: Hosts, tmp_path: Path) -> None:
 
 
 def test_build_over_static_peers(hosts: Hosts, tmp_path: Path) -> None:
-    """LOCALHOST discovery (no multicast) with the central host as the robots' static peer."""
+    """LOCALHOST discovery (no multicast); each robot host names the central host and the other
+    robot host (under dag rules robots hear each other's action counts)."""
     _build_across_hosts(hosts, tmp_path, ['--discovery-range', 'LOCALHOST'],
-                        ['--discovery-range', 'LOCALHOST',
-                         '--static-peers', hosts.address['central']])
+                        ['--discovery-range', 'LOCALHOST', '--static-peers',
+                         ';'.join(hosts.address[h] for h in ('central', 'a', 'b'))])

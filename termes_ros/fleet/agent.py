@@ -114,7 +114,7 @@ class Agent:
         self._follower = None if graph is None else Follower(
             graph.robot_id, driver, graph.board, graph.publish, graph.world_view, self._track,
             lambda: (self.state.cell, self.state.carrying), lambda: self._stop(),
-            sleep, self._step_event)
+            sleep, self._step_event, self._graph_wait)
         self.state = AgentState()
 
     @property
@@ -211,6 +211,10 @@ class Agent:
         if ended == 'failed':
             self._set(mode=RobotMode.FAILED, detail='could not get back to the reservoir')
         return True
+
+    def _graph_wait(self, why: str) -> None:
+        """The follower waits long for another robot (why), or the wait ended ('')."""
+        self._set(mode=RobotMode.WAITING if why else RobotMode.WORKING, detail=why)
 
     def _step_event(self, step_id: int, started: bool) -> None:
         """The follower started or ended a step: publish it as the claim path does."""

@@ -47,6 +47,8 @@ RETRIES = 50
 """Tries of an action refused because another robot was in the way, before giving up."""
 HOME_SECONDS = 30.0
 """Longest time a robot tries to get home before it gives up (mode failed)."""
+WAIT_SAY_SECONDS = 5.0
+"""After this long on one wait a robot says what it waits for (then every as long again)."""
 
 
 @dataclass(frozen=True)
@@ -161,7 +163,8 @@ class Follower:
     (the agent's state) and returns the refusal or None; ``position()`` says where it is and
     whether it carries a block; ``stopping()`` is true when the robot must stop at once;
     ``sleep`` waits; ``on_step(step, started)`` is told when a step starts and when it ends
-    (or was left after its block moved).
+    (or was left after its block moved); ``on_wait(why)`` when a wait lasts long ('' once it
+    ended).
     """
 
     def __init__(self, robot_id: str, driver: RobotDriver, board: Board,
@@ -171,7 +174,8 @@ class Follower:
                  position: Callable[[], tuple[Optional[Cell], bool]],
                  stopping: Callable[[], bool],
                  sleep: Callable[[float], None] = time.sleep,
-                 on_step: Callable[[int, bool], None] = lambda step, started: None) -> None:
+                 on_step: Callable[[int, bool], None] = lambda step, started: None,
+                 on_wait: Callable[[str], None] = lambda why: None) -> None:
         self.robot_id = robot_id
         self._driver = driver
         self._board = board
@@ -182,13 +186,14 @@ class Follower:
         self._stopping = stopping
         self._sleep = sleep
         self._on_step = on_step
+        self._on_wait = on_wait
         self.world_actions = 0
 
     def run(self, plan: Plan, revision: Revision) -> str:
         """Run this robot's part of ``revision`` (of ``plan``); publishes a stopped count at
         the end. Returns why it ended: 'done', 'superseded' (a newer revision came; stopped at
-        the reservoir), 'home' (went home on a void wait or a refusal) or 'failed' (could not
-        get home)."""
+        the reservoir), 'home' (went home on a void wait or a refusal), 'failed' (could not
+        get home) or 'stopping' (the robot is being shut down)."""
         slot = revision.robots.index(self.robot_id)
         part = revision.parts.parts[slot]
         waits: dict[int, list[tuple[str, int]]] = {}
@@ -228,7 +233,10 @@ class Follower:
                 self._on_step(sid, False)
                 sid = None
         except _Void as void:
-            outcome = 'home' if self.go_home() else 'failed'
+            if self._stopping():  # the robot is shut down where it is, not stranded
+                outcome = 'stopping'
+            else:
+                outcome = 'home' if self.go_home() else 'failed'
             if sid is not None and (block_moved or void.block_moved):
                 self._on_step(sid, False)
         self._count(revision, done, True, outcome == 'failed')
@@ -261,8 +269,10 @@ class Follower:
         return all(self._wait_state(revision, rid, index) for rid, index in waits)
 
     def _await(self, revision: Revision, waits) -> None:
-        """Block until every wait is released; _Void when one never will be."""
+        """Block until every wait is released; _Void when one never will be. A long wait is
+        told (``on_wait``), with a hint when nothing was ever heard from that robot."""
         for rid, index in waits:
+            since = say = time.monotonic()
             while True:
                 state = self._wait_state(revision, rid, index)
                 if state:
@@ -271,7 +281,16 @@ class Follower:
                     raise _Void(f'{rid} will not complete its action {index}')
                 if self._stopping():
                     raise _Void('stopping')
+                if time.monotonic() - say >= WAIT_SAY_SECONDS:
+                    say = time.monotonic()
+                    hint = ('' if self._board.count(rid, revision) is not None else
+                            f' (no count heard from {rid}: does this host discover it? '
+                            'docs/fleet.md)')
+                    self._on_wait(f'{say - since:.0f} s waiting for {rid} to complete its '
+                                  f'action {index}{hint}')
                 self._board.wait(0.1)
+            if say != since:
+                self._on_wait('')
 
     # -- actions -------------------------------------------------------------------------
 

@@ -396,6 +396,8 @@ class AgentNode(Node):
             if self._sim_services is not None:
                 self._leave_old_body()
             mode = self.agent.run(self.stopping.is_set)
+            if self.stopping.is_set():  # the loop saw the stop between two actions
+                mode = 'shutting down'
         except _Stopping:
             mode = 'shutting down'
         except common.SHUTDOWN_RACE:
