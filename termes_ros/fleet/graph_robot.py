@@ -206,6 +206,7 @@ class Follower:
         done = 0
         outcome = 'done'
         sid, block_moved = None, False
+        self._count(revision, 0, False)  # heard: the coordinator stops sending it often
         try:
             for sid in part.steps:
                 if self._superseded(revision):

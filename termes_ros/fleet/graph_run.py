@@ -164,6 +164,10 @@ class GraphRun:
         """Actions the members of the running revision completed (by their counts)."""
         return sum(c.done for c in self._counts.values())
 
+    def heard_by_all(self) -> bool:
+        """Whether every member of the running revision has counted in it (so has it)."""
+        return all(rid in self._counts or rid in self._gone for rid in self.robots)
+
     def ended(self) -> bool:
         """Whether every member of the running revision stopped or is gone."""
         return all(rid in self._gone or (rid in self._counts and self._counts[rid].stopped)

@@ -46,6 +46,7 @@ from termes_msgs.srv import (ClaimStep, Heartbeat, RegisterRobot, ReportStep, Re
 
 from termes_ros.fleet.build import Build
 from termes_ros.fleet.coordinator import Assignment, Coordinator, RevisionJob, WorldRecord
+from termes_ros.fleet.graph_run import Phase
 from termes_ros.fleet.health import (journal_health, Lag, lag_health, lease_health,
                                      refusal_health, Tally)
 from termes_ros.fleet.journal import Journal
@@ -67,6 +68,9 @@ TICK_SECONDS = 0.1
 REPUBLISH_SECONDS = 5.0
 """Period at which the revision in force is published again (dag rules): a revision is a large
 message, and an agent that missed it under load picks it up from the next copy."""
+UNHEARD_REPUBLISH_SECONDS = 0.5
+"""The same period while a member of the running revision has not counted in it yet (the
+message may be lost on a lossy link, and the robots cannot start without it)."""
 
 
 class CoordinatorNode(Node):
@@ -387,7 +391,9 @@ class CoordinatorNode(Node):
         revision = graph.revision
         key = (revision.plan_id, revision.epoch, revision.number, revision.phase, revision.gone)
         now = time.monotonic()
-        if key != self._revision_key or now - self._revision_sent >= REPUBLISH_SECONDS:
+        period = (UNHEARD_REPUBLISH_SECONDS if revision.phase == Phase.RUNNING
+                  and not graph.heard_by_all() else REPUBLISH_SECONDS)
+        if key != self._revision_key or now - self._revision_sent >= period:
             if key != self._revision_key:
                 self._changed()
             self._revision_key, self._revision_sent = key, now

@@ -47,7 +47,7 @@ from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan, plan_from_dict, plan_to_dict
 from termes_ros.planning.schedule import PAPER
 
-STATE_PERIOD = 1.0
+STATE_PERIOD = 0.5
 """Seconds between world states when nothing changes (their stamps tell how fresh heights are)."""
 _STRUCTURE = ColorRGBA(r=0.55, g=0.55, b=0.6, a=1.0)
 _RAMP = ColorRGBA(r=0.95, g=0.6, b=0.15, a=1.0)
