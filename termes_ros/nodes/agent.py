@@ -25,6 +25,7 @@ waits on a group it holds.
 
 from __future__ import annotations
 
+from collections import deque
 import os
 import threading
 import time
@@ -57,6 +58,8 @@ _ACTIONS = {MOVE: WorldAction.Request.ACTION_MOVE, LEAVE: WorldAction.Request.AC
             PICK_UP: WorldAction.Request.ACTION_PICK_UP}
 
 
+BEATS_IN_FLIGHT = 5
+"""Heartbeats an agent keeps waiting for an answer at once (one is sent per second)."""
 STOP_POLL_SECONDS = 0.1
 """How often a wait of the worker thread looks whether the node is stopping."""
 
@@ -305,6 +308,7 @@ class AgentNode(Node):
         self._lock = threading.Lock()
         self._board = Board()
         self._plans: dict[str, Plan] = {}
+        self._early_revision: Optional[ScheduleRevision] = None
         self._view: Optional[WorldView] = None
         self._count_pub = self.create_publisher(ActionCount, common.ACTION_COUNTS_TOPIC,
                                                 common.latched(1))
@@ -325,7 +329,7 @@ class AgentNode(Node):
                                              callback_group=MutuallyExclusiveCallbackGroup())
         self._state_timer = self.create_timer(1.0 / rate,
                                               lambda: self._publish(self.agent.state))
-        self._beat_future = None
+        self._beats: deque = deque()
         self.create_timer(1.0, self._beat, callback_group=MutuallyExclusiveCallbackGroup())
         self._worker = threading.Thread(target=self._work, name=f'{self.robot_id}-work',
                                         daemon=True)
@@ -345,9 +349,15 @@ class AgentNode(Node):
             self.get_logger().warn(f'plan {msg.plan_id} ignored: {exc}')
             return
         self._plans[msg.plan_id] = plan
+        waiting, self._early_revision = self._early_revision, None
+        if waiting is not None:
+            self._on_revision(waiting)
 
     def _on_revision(self, msg: ScheduleRevision) -> None:
         plan = self._plans.get(msg.plan_id)
+        if plan is None and msg.parts:  # its plan has not arrived yet: read it then
+            self._early_revision = msg
+            return
         try:
             revision = revision_of(msg, len(plan.steps) if plan is not None else 0)
         except TermesInputError as exc:
@@ -417,18 +427,21 @@ class AgentNode(Node):
     def _beat(self) -> None:
         """Renew the lease between requests (the coordinator renews it on every request too).
 
-        One heartbeat in flight at most; one still unanswered at the next beat is dropped, so
-        a coordinator that died holding a request cannot stop the heartbeats for good.
+        A heartbeat stays in flight for :data:`BEATS_IN_FLIGHT` beats (a lossy link repairs a
+        lost packet in seconds, and any heartbeat that arrives renews the lease); the oldest
+        is then dropped, so a coordinator that died holding requests cannot pile them up.
         """
-        if self._beat_future is not None and not self._beat_future.done():
-            self._heartbeat.remove_pending_request(self._beat_future)
-        self._beat_future = None
+        while self._beats and (self._beats[0].done() or len(self._beats) >= BEATS_IN_FLIGHT):
+            oldest = self._beats.popleft()
+            if not oldest.done():
+                self._heartbeat.remove_pending_request(oldest)
         session = self.agent.session
         if not session or not self._heartbeat.service_is_ready():
             return
-        self._beat_future = self._heartbeat.call_async(Heartbeat.Request(robot_id=self.robot_id,
-                                                                         session=session))
-        self._beat_future.add_done_callback(lambda future: self._beat_answered(future, session))
+        future = self._heartbeat.call_async(Heartbeat.Request(robot_id=self.robot_id,
+                                                              session=session))
+        future.add_done_callback(lambda done: self._beat_answered(done, session))
+        self._beats.append(future)
 
     def _beat_answered(self, future, session: str) -> None:
         """A refused heartbeat means the coordinator lost the session (it restarted, or the
