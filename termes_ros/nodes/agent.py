@@ -326,6 +326,7 @@ class AgentNode(Node):
                                  common.latched(1))
         self._wait_logged = ''
         self._heartbeat = self.create_client(Heartbeat, common.HEARTBEAT_SERVICE,
+                                             qos_profile=common.heartbeats(),
                                              callback_group=MutuallyExclusiveCallbackGroup())
         self._state_timer = self.create_timer(1.0 / rate,
                                               lambda: self._publish(self.agent.state))

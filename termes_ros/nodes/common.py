@@ -75,6 +75,16 @@ def latched(depth: int = 1) -> QoSProfile:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+def heartbeats() -> QoSProfile:
+    """BEST_EFFORT + VOLATILE, for the heartbeat service: a reliable stream delivers in order,
+    so one lost heartbeat would hold back the next ones until it is repaired (seconds over a
+    lossy link, longer than a lease); a lost best-effort heartbeat is just replaced by the next,
+    a second later. Its clients must use it too."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 def reliable(depth: int = 10) -> QoSProfile:
     """RELIABLE + VOLATILE, for streams where only new messages matter."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,

@@ -133,7 +133,7 @@ class CoordinatorNode(Node):
         self.create_service(RegisterRobot, common.REGISTER_SERVICE, self._on_register,
                             callback_group=group)
         self.create_service(Heartbeat, common.HEARTBEAT_SERVICE, self._on_heartbeat,
-                            callback_group=group)
+                            qos_profile=common.heartbeats(), callback_group=group)
         self.create_service(ClaimStep, common.CLAIM_SERVICE, self._on_claim, callback_group=group)
         self.create_service(ReportStep, common.REPORT_SERVICE, self._on_report,
                             callback_group=group)
