@@ -219,7 +219,9 @@ def test_a_robot_that_joins_gets_a_share_of_the_steps_left():
 def test_no_revision_is_cut_from_a_world_older_than_the_robots_last_action():
     coordinator = Coordinator(world=lambda: record, gather_seconds=0.0)
     coordinator.load_plan(CASTLE, 1, DAG)
-    coordinator.register('r1')
+    session = coordinator.register('r1').session
+    assert coordinator.live_robots() == ()  # not heard from since it registered
+    assert coordinator.heartbeat('r1', session).accepted
     record = WorldRecord(plan_id(CASTLE), {}, [[0] * CASTLE.shape[1]] * CASTLE.shape[0],
                          frozenset(), actions=5)
     coordinator.graph.world_mark = 6

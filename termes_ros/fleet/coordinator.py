@@ -168,6 +168,8 @@ class _Robot:
     last_request: int = -1
     step_id: Optional[int] = None
     speed: float = 1.0
+    heard: bool = False
+    """Whether a request came after the registration (so the robot got its session)."""
 
 
 class Coordinator:
@@ -345,6 +347,7 @@ class Coordinator:
 
     def _renew(self, robot: _Robot, request_id: Optional[int] = None) -> None:
         robot.expires = self._clock() + self.lease_seconds
+        robot.heard = True
         if request_id is not None:
             robot.last_request = request_id
 
@@ -548,9 +551,12 @@ class Coordinator:
     # -- revisions (dag rules) ------------------------------------------------------------
 
     def live_robots(self) -> tuple[str, ...]:
-        """Robots holding a lease, sorted (the slot order of a new revision)."""
+        """Robots holding a lease that were heard from since they registered (a robot whose
+        registration answer was lost has no session and would hold up its revision), sorted:
+        the slot order of a new revision."""
         now = self._clock()
-        return tuple(sorted(rid for rid, r in self._robots.items() if r.expires >= now))
+        return tuple(sorted(rid for rid, r in self._robots.items()
+                            if r.expires >= now and r.heard))
 
     def strays(self) -> list[str]:
         """Robots the world shows on the grid (or carrying) that hold no lease: bodies left by
@@ -558,7 +564,9 @@ class Coordinator:
         record = self._world() if self._world is not None else None
         if record is None or self._graph is None or self._graph.phase == Phase.RUNNING:
             return []
-        return sorted(record.busy - set(self.live_robots()))
+        now = self._clock()
+        leased = {rid for rid, r in self._robots.items() if r.expires >= now}
+        return sorted(record.busy - leased)
 
     def revision_job(self) -> Optional[RevisionJob]:
         """The inputs of the next revision when one is due (:meth:`GraphRun.cut_due`) and the
