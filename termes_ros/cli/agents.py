@@ -24,9 +24,11 @@ from termes_ros.fleet.deployment import (agent_nodes, robot_ids, UNREACHABLE_LOG
                                          unreachable_message, WORLD)
 from termes_ros.planning.errors import TermesInputError
 
-LINGER_SECONDS = 5.0
+LINGER_SECONDS = 10.0
 """How long the agents stay up once every robot has finished, so that the central host, which
-discovers a robot host's state topics by polling, reads their final states before they go."""
+discovers a robot host's state topics by polling, reads their final states before they go (a
+reliable topic repairs a lost message only while its writer lives: over a lossy link that takes
+seconds)."""
 
 
 def _news(state, told: set[str]) -> Optional[str]:

@@ -32,7 +32,7 @@ from termes_ros.planning.structure import load_structure
 ROBOT_STATE_TYPE = 'termes_msgs/msg/RobotState'
 FOLLOW_SECONDS = 1.0
 """How often the ROS graph is searched for new robots' state topics."""
-SETTLE_SECONDS = 10.0
+SETTLE_SECONDS = 15.0
 """Longest wait, once the build is finished, for every robot's last state: the state topics of
 robots on other hosts can be discovered seconds late."""
 
