@@ -58,6 +58,10 @@ _ACTIONS = {MOVE: WorldAction.Request.ACTION_MOVE, LEAVE: WorldAction.Request.AC
             PICK_UP: WorldAction.Request.ACTION_PICK_UP}
 
 
+REGISTER_TIMEOUT_SECONDS = 1.0
+"""How long a registration waits for its answer before it is sent again: an answer lost on a
+lossy link is repaired only seconds later, and a robot that registers late joins the build late
+(asking again is harmless: the newest session counts)."""
 BEATS_IN_FLIGHT = 5
 """Heartbeats an agent keeps waiting for an answer at once (one is sent per second)."""
 STOP_POLL_SECONDS = 0.1
@@ -137,14 +141,17 @@ class _Services:
             self._logger.info(f'found the service {client.srv_name}')
         return True
 
-    def call(self, client, request, extra_wait: float = 0.0):
+    def call(self, client, request, extra_wait: float = 0.0, timeout: Optional[float] = None):
+        """The answer to ``request`` within the service timeout (or ``timeout``) plus
+        ``extra_wait`` seconds, else None."""
         if not self._wait_for_service(client):
             return None
         answered = threading.Event()
         future = client.call_async(request)
         future.add_done_callback(lambda _: answered.set())
         try:
-            self._stop.wait(self._timeout + extra_wait, answered)
+            self._stop.wait((self._timeout if timeout is None else timeout) + extra_wait,
+                            answered)
         finally:
             if not future.done():
                 client.remove_pending_request(future)
@@ -162,7 +169,8 @@ class RosCoordinatorLink:
         """Join through the RegisterRobot service."""
         services = self._services
         answer = services.call(services.register, RegisterRobot.Request(
-            robot_id=self._robot_id, plan_id=plan_id, resuming=resuming, speed_factor=speed))
+            robot_id=self._robot_id, plan_id=plan_id, resuming=resuming, speed_factor=speed),
+            timeout=REGISTER_TIMEOUT_SECONDS)
         if answer is None:
             return None
         return Registration(answer.accepted, answer.reason, answer.session, answer.plan_id,
