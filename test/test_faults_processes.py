@@ -142,10 +142,10 @@ world=$!
 coordinator=$!
 while [ ! -e "$OUT/fill" ]; do sleep 0.05; done
 cat /dev/zero > "$MOUNT/filler" 2> /dev/null
+wait $world; echo $? > "$OUT/world.rc"  # it journals every action: the first to hit the full disk
+sleep 2  # the coordinator fails on its next write; one with nothing to write is stopped
+kill -INT $coordinator 2> /dev/null
 wait $coordinator; echo $? > "$OUT/coordinator.rc"
-sleep 2  # the world fails on its next write if a robot still acts; else it is stopped
-kill -INT $world 2> /dev/null
-wait $world; echo $? > "$OUT/world.rc"
 rm "$MOUNT/filler"
 cp -a "$MOUNT/." "$OUT/journals/"
 """
@@ -172,9 +172,6 @@ def _one_line_error(log: Path) -> None:
     assert last.startswith('termes: error: journal ') and 'disk is full' in last, text
 
 
-@pytest.mark.xfail(strict=True, reason='the restarted world puts each robot where its journal '
-                   'last saw it, the agents believe they are at the reservoir: every step then '
-                   'fails ("the reservoir is reachable only off the grid") and the agents stop')
 def test_journals_on_a_disk_that_fills_stop_the_nodes_and_a_restart_resumes(
         ros_env, tmp_path, launcher, watch):
     why_not = _private_mounts_allowed()
@@ -195,10 +192,11 @@ def test_journals_on_a_disk_that_fills_stop_the_nodes_and_a_restart_resumes(
         watch.wait(lambda: watch.world is not None and len(watch.world.done_steps) >= FULL_AT)
         (out / 'fill').touch()
         assert full.wait(timeout=90.0) == 0, full.stdout.read()
-        assert (out / 'coordinator.rc').read_text().strip() == '2'
-        _one_line_error(out / 'coordinator.log')
-        if (out / 'world.rc').read_text().strip() != '0':
-            _one_line_error(out / 'world.log')
+        assert (out / 'world.rc').read_text().strip() == '2'
+        _one_line_error(out / 'world.log')
+        if (out / 'coordinator.rc').read_text().strip() != '0':  # it had something to write
+            assert (out / 'coordinator.rc').read_text().strip() == '2'
+            _one_line_error(out / 'coordinator.log')
         assert str(mount) not in Path('/proc/mounts').read_text()
         nodes.start('world', 'world', f'journal:={out}/journals/world.sqlite')
         nodes.start('coordinator', 'coordinator',

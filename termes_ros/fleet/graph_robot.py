@@ -187,6 +187,7 @@ class Follower:
         self._sleep = sleep
         self._on_step = on_step
         self._on_wait = on_wait
+        self._unanswered = False
         self.world_actions = 0
 
     def run(self, plan: Plan, revision: Revision) -> str:
@@ -333,9 +334,13 @@ class Follower:
 
     def go_home(self) -> bool:
         """Walk to the reservoir by the world's heights and return any block carried; whether
-        the robot got there within :data:`HOME_SECONDS`."""
+        the robot got there within :data:`HOME_SECONDS` of the world answering (while the world
+        does not answer at all, a restart of it say, the robot keeps trying)."""
+        self._unanswered = False
         deadline = time.monotonic() + HOME_SECONDS
         while time.monotonic() < deadline and not self._stopping():
+            if self._unanswered:
+                deadline, self._unanswered = time.monotonic() + HOME_SECONDS, False
             cell, carrying = self._position()
             if cell is GROUND:
                 if not carrying:
@@ -355,7 +360,9 @@ class Follower:
         """One driver call on the way home; False (after a pause) when refused."""
         out = getattr(self._driver, name)(**kwargs)
         self._note(out)
-        if out.reason != NO_ANSWER and self._track(out) is None:
+        if out.reason == NO_ANSWER:
+            self._unanswered = True
+        elif self._track(out) is None:
             return True
         self._sleep(RETRY_SECONDS)
         return False
