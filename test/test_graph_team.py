@@ -86,8 +86,8 @@ class Team:
 
     def _publish(self, count: Count) -> None:
         with self.lock:
-            self.coordinator.counted(count.robot_id, count.epoch, count.number, count.done,
-                                     count.stopped, count.stranded, count.world_actions)
+            self.coordinator.counted(count.robot_id, count.epoch, count.number, count.stopped,
+                                     count.stranded, count.world_actions)
         for board in self.boards:
             board.heard_count(count)
 

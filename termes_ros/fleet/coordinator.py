@@ -599,14 +599,13 @@ class Coordinator:
         """No revision could be cut (``reason``, one line)."""
         return self._graph.stuck(reason)
 
-    def counted(self, robot_id: str, epoch: str, number: int, done: int, stopped: bool,
-                stranded: bool, world_actions: int) -> bool:
+    def counted(self, robot_id: str, epoch: str, number: int, stopped: bool, stranded: bool,
+                world_actions: int) -> bool:
         """A robot's published count (:meth:`GraphRun.counted`); whether it is newly stranded
         on the grid (the caller takes its body off the world)."""
         if self._graph is None:
             return False
-        return self._graph.counted(robot_id, epoch, number, done, stopped, stranded,
-                                   world_actions)
+        return self._graph.counted(robot_id, epoch, number, stopped, stranded, world_actions)
 
     # -- leases ---------------------------------------------------------------------------
 

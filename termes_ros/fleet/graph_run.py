@@ -68,12 +68,6 @@ class Revision:
 
 
 @dataclass
-class _Count:
-    done: int
-    stopped: bool
-
-
-@dataclass
 class GraphRun:
     """The revisions of one plan's build; see the module docstring.
 
@@ -92,7 +86,8 @@ class GraphRun:
     parts: Optional[RobotParts] = None
     detail: str = ''
     _gone: set[str] = field(default_factory=set)
-    _counts: dict[str, _Count] = field(default_factory=dict)
+    _stopped: dict[str, bool] = field(default_factory=dict)
+    """Per member that counted in the running revision, whether it stopped."""
     world_mark: int = 0
     """The world's count of accepted actions after the latest action a robot counted: a world
     state to cut a revision from must be at least that fresh."""
@@ -132,16 +127,16 @@ class GraphRun:
         self._gone.add(robot_id)
         return self._drain()
 
-    def counted(self, robot_id: str, epoch: str, number: int, done: int, stopped: bool,
-                stranded: bool, world_actions: int) -> bool:
-        """A robot published its count of completed actions of revision ``number`` (and how
-        fresh the world was after its last action). Whether the robot is newly *stranded*:
-        stopped on the grid, unable to get home (the caller takes its body off the world; it is
-        gone)."""
+    def counted(self, robot_id: str, epoch: str, number: int, stopped: bool, stranded: bool,
+                world_actions: int) -> bool:
+        """A robot published its count of completed actions of revision ``number``: whether it
+        stopped, and how fresh the world was after its last action. Returns whether the robot is
+        newly *stranded*: stopped on the grid, unable to get home (the caller takes its body off
+        the world; it is gone)."""
         self.world_mark = max(self.world_mark, world_actions)
         if epoch != self.epoch or number != self.number or robot_id not in self.robots:
             return False
-        self._counts[robot_id] = _Count(done, stopped)
+        self._stopped[robot_id] = stopped
         if stranded and robot_id not in self._gone:
             self.gone(robot_id)
             return True
@@ -160,17 +155,13 @@ class GraphRun:
 
     # -- revisions -----------------------------------------------------------------------
 
-    def actions_done(self) -> int:
-        """Actions the members of the running revision completed (by their counts)."""
-        return sum(c.done for c in self._counts.values())
-
     def heard_by_all(self) -> bool:
         """Whether every member of the running revision has counted in it (so has it)."""
-        return all(rid in self._counts or rid in self._gone for rid in self.robots)
+        return all(rid in self._stopped or rid in self._gone for rid in self.robots)
 
     def ended(self) -> bool:
         """Whether every member of the running revision stopped or is gone."""
-        return all(rid in self._gone or (rid in self._counts and self._counts[rid].stopped)
+        return all(rid in self._gone or self._stopped.get(rid, False)
                    for rid in self.robots)
 
     def cut_due(self, live: Collection[str]) -> bool:
@@ -195,7 +186,7 @@ class GraphRun:
         self.phase, self.detail = Phase.RUNNING, ''
         self.robots, self.parts = robots, parts
         self._gone.clear()
-        self._counts.clear()
+        self._stopped.clear()
         return self.revision
 
     def stuck(self, reason: str) -> Revision:

@@ -353,7 +353,7 @@ class CoordinatorNode(Node):
     def _on_count(self, msg: ActionCount) -> None:
         """A robot's count of completed actions; a robot stranded on the grid is taken off the
         world (a real fleet needs a person to take it away)."""
-        if self.coordinator.counted(msg.robot_id, msg.epoch, msg.number, msg.done, msg.stopped,
+        if self.coordinator.counted(msg.robot_id, msg.epoch, msg.number, msg.stopped,
                                     msg.stranded, msg.world_actions):
             self.get_logger().warn(f'robot {msg.robot_id} is stranded on the grid: taken off')
             self._retire(msg.robot_id)
