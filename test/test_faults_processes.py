@@ -172,8 +172,9 @@ def _one_line_error(log: Path) -> None:
     assert last.startswith('termes: error: journal ') and 'disk is full' in last, text
 
 
+@pytest.mark.parametrize('rules', ['dag', 'paper'])
 def test_journals_on_a_disk_that_fills_stop_the_nodes_and_a_restart_resumes(
-        ros_env, tmp_path, launcher, watch):
+        rules, ros_env, tmp_path, launcher, watch):
     why_not = _private_mounts_allowed()
     if why_not:
         pytest.skip(why_not)
@@ -186,7 +187,8 @@ def test_journals_on_a_disk_that_fills_stop_the_nodes_and_a_restart_resumes(
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     nodes = Nodes(ros_env, tmp_path, launcher.popen)
     try:
-        nodes.start('planner', 'planner', 'structure:=castle', f'robots:={len(ROBOTS)}')
+        nodes.start('planner', 'planner', 'structure:=castle', f'robots:={len(ROBOTS)}',
+                    f'rules:={rules}')
         for robot in ROBOTS:
             nodes.start(robot, 'agent', 'move_seconds:=0.05', ns=robot)
         watch.wait(lambda: watch.world is not None and len(watch.world.done_steps) >= FULL_AT)

@@ -303,8 +303,15 @@ class Agent:
         return out.error, out.block_moved
 
     def _recover(self, step: Step) -> bool:
-        """After a refusal: walk back along the step's path, leave, return any block. True if
-        the robot is back at the reservoir, empty-handed."""
+        """After a refusal: walk back along the step's path, leave, return any block; when the
+        robot is not where that walk starts (a restarted world put it elsewhere), go home by the
+        world's heights instead. True if the robot is back at the reservoir, empty-handed."""
+        if self._walk_back(step):
+            return True
+        return self._follower is not None and self._follower.go_home()
+
+    def _walk_back(self, step: Step) -> bool:
+        """Back along ``step``'s path, off the grid, any block returned; whether that worked."""
         driver = self._driver
         path = list(step.path)
         if self.state.cell is not None:

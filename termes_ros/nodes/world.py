@@ -207,11 +207,12 @@ class WorldNode(Node):
                                f'{int(self.world.heights.sum())} blocks on the grid')
 
     def _changed_world(self, done_before: int) -> None:
-        """After an action: send its motion, keep the state, publish at once if a step got done
-        (the coordinator waits for that to count it)."""
-        self._publish_motions()
+        """After an action: keep the state, then send its motion, and publish at once if a step
+        got done (the coordinator waits for that to count it). The journal comes first: a world
+        that stops on a failed write has told nobody of an action its restart will not have."""
         if self._journal is not None:
             self._journal.save('world', self.world.snapshot())
+        self._publish_motions()
         self._dirty = True
         if len(self.world.done_by) != done_before:
             self._last_state = 0.0
