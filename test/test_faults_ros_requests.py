@@ -84,7 +84,7 @@ def graph(ros_env):
         executor.add_node(node)
     thread = threading.Thread(target=executor.spin, daemon=True)
     thread.start()
-    yield context, nodes[0], nodes[2]
+    yield context, nodes[0], nodes[2], nodes[1]
     executor.shutdown()
     for node in nodes:
         node.destroy_node()
@@ -100,7 +100,7 @@ def publish(context, msg: PlanMsg) -> Node:
 
 
 def test_broken_and_foreign_plans_and_requests_are_refused(graph) -> None:
-    context, coordinator, op = graph
+    context, coordinator, op, _ = graph
     wait_for(lambda: op.progress is not None)
     assert op.progress.state == PlanProgress.STATE_WAITING_FOR_PLAN
 
@@ -143,3 +143,22 @@ def test_broken_and_foreign_plans_and_requests_are_refused(graph) -> None:
                            cell=cell_msg((-1, 0)))
     assert not outside_move.accepted and 'outside the grid' in outside_move.reason
     assert coordinator.coordinator.progress().steps_done == 0
+
+
+def test_a_repeated_world_request_is_answered_again_not_performed_again(graph) -> None:
+    """A robot whose answer was lost asks again with the same request: the world answers it
+    from its record and acts once (a new request id is a new action, judged afresh)."""
+    context, coordinator, op, world = graph
+    planner = publish(context, message(PLAN))
+    wait_for(lambda: world.world is not None and world._plan_id == plan_id(PLAN))
+    entry = PLAN.steps[0].path[0]
+    move = dict(robot_id='r1', request_id=7, action=WorldAction.Request.ACTION_MOVE,
+                cell=cell_msg(entry))
+    first = op.call(WorldAction, **move)
+    assert first.accepted, first.reason
+    actions = world.world.accepted
+    again = op.call(WorldAction, **move)
+    assert again == first and world.world.accepted == actions
+    fresh = op.call(WorldAction, **dict(move, request_id=8))
+    assert not fresh.accepted and world.world.accepted == actions
+    planner.destroy_node()

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections import deque
 import os
+import secrets
 import threading
 import time
 from typing import Any, Callable, Optional
@@ -66,6 +67,14 @@ BEATS_IN_FLIGHT = 5
 """Heartbeats an agent keeps waiting for an answer at once (one is sent per second)."""
 STOP_POLL_SECONDS = 0.1
 """How often a wait of the worker thread looks whether the node is stopping."""
+WORLD_ATTEMPTS = 3
+"""How often one world request is sent before the robot takes it as unanswered."""
+
+
+def first_request_id() -> int:
+    """Where this process's world request ids start: random, so that a restarted agent never
+    repeats a request of its previous life that the world still keeps an answer to."""
+    return secrets.randbits(48)
 
 
 class _Stopping(Exception):
@@ -140,6 +149,16 @@ class _Services:
             self._waiting_for = ''
             self._logger.info(f'found the service {client.srv_name}')
         return True
+
+    def call_world(self, client, request):
+        """The world's answer to ``request``, asked up to :data:`WORLD_ATTEMPTS` times (the
+        world answers a repeat from its record of answers, so nothing is done twice), else
+        None: an overloaded world or a lost answer does not end the robot's part at once."""
+        for _ in range(WORLD_ATTEMPTS):
+            answer = self.call(client, request)
+            if answer is not None:
+                return answer
+        return None
 
     def call(self, client, request, extra_wait: float = 0.0, timeout: Optional[float] = None):
         """The answer to ``request`` within the service timeout (or ``timeout``) plus
@@ -226,7 +245,7 @@ class RosWorldLink:
         self._services = services
         self._robot_id = robot_id
         self._plan_of = plan_of
-        self._last_request = 0
+        self._last_request = first_request_id()
 
     def __call__(self, action: str, cell: Optional[Cell] = None, reservoir: bool = False,
                  step_id: Optional[int] = None, seconds: float = 0.0) -> Outcome:
@@ -240,7 +259,7 @@ class RosWorldLink:
                                                else step_id))
         if cell is not None:
             request.cell = cell_msg(cell)
-        answer = self._services.call(self._services.world, request)
+        answer = self._services.call_world(self._services.world, request)
         if answer is None:
             return Outcome(False, NO_ANSWER, None, 0, False)
         return _outcome_of(answer)
@@ -253,11 +272,11 @@ class RosWorldStep:
         self._services = services
         self._robot_id = robot_id
         self._plan_of = plan_of
-        self._last_request = 0
+        self._last_request = first_request_id()
 
     def __call__(self, step: Step) -> StepOutcome:
         self._last_request += 1
-        answer = self._services.call(self._services.world_step, ExecuteStep.Request(
+        answer = self._services.call_world(self._services.world_step, ExecuteStep.Request(
             robot_id=self._robot_id, request_id=self._last_request, plan_id=self._plan_of(),
             step=step_msg(step)))
         if answer is None:
@@ -317,10 +336,11 @@ class AgentNode(Node):
         self._board = Board()
         self._plans: dict[str, Plan] = {}
         self._early_revision: Optional[ScheduleRevision] = None
-        self._view: Optional[WorldView] = None
+        self._world_msg: Optional[WorldState] = None
+        self._viewed: tuple[Optional[WorldState], Optional[WorldView]] = (None, None)
         self._count_pub = self.create_publisher(ActionCount, common.ACTION_COUNTS_TOPIC,
                                                 common.latched(1))
-        graph = GraphLink(self.robot_id, self._board, self._publish_count, lambda: self._view,
+        graph = GraphLink(self.robot_id, self._board, self._publish_count, self._world_view,
                           self._plans.get)
         self.agent = Agent(RosCoordinatorLink(services, self.robot_id),
                            DRIVERS[driver](self, services), self._on_change,
@@ -378,18 +398,31 @@ class AgentNode(Node):
         self._board.heard_count(count_of(msg))
 
     def _on_world(self, msg: WorldState) -> None:
-        """Keep what the way home needs: heights, entries and the other robots' cells."""
+        """Keep the latest world state of a known plan whose grid has that plan's shape; it is
+        read only when the way home needs it (:meth:`_world_view`): a world state comes after
+        every step done, and reading each would cost every robot CPU at every step."""
+        plan = self._plans.get(msg.plan_id)
+        shape = (msg.heights.rows, msg.heights.cols)
+        if (plan is not None and shape == plan.shape
+                and len(msg.heights.heights) == shape[0] * shape[1]):
+            self._world_msg = msg
+
+    def _world_view(self) -> Optional[WorldView]:
+        """Heights, entries and the other robots' cells by the latest world state kept (None:
+        none yet); converted once per state."""
+        msg = self._world_msg
+        if msg is None or msg is self._viewed[0]:
+            return self._viewed[1]
         plan = self._plans.get(msg.plan_id)
         try:
             heights = np.array(matrix_of(msg.heights), dtype=np.int64)
         except TermesInputError as exc:
             self.get_logger().warn(f'world state ignored: {exc}')
-            return
-        if plan is None or heights.shape != plan.shape:
-            return
+            return self._viewed[1]
         occupied = frozenset(cell_of(r.cell) for r in msg.robots
                              if r.on_grid and r.robot_id != self.robot_id)
-        self._view = WorldView(heights, frozenset(plan.entries), occupied)
+        self._viewed = (msg, WorldView(heights, frozenset(plan.entries), occupied))
+        return self._viewed[1]
 
     def _publish_count(self, count: Count) -> None:
         """Send this robot's count (from the worker thread); heard by this robot at once."""

@@ -47,6 +47,8 @@ from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan, plan_from_dict, plan_to_dict
 from termes_ros.planning.schedule import PAPER
 
+ANSWERS_KEPT = 1024
+"""Robot ids whose last answer the world keeps for a repeated request."""
 STATE_PERIOD = 0.5
 """Seconds between world states when nothing changes (their stamps tell how fresh heights are)."""
 _STRUCTURE = ColorRGBA(r=0.55, g=0.55, b=0.6, a=1.0)
@@ -85,6 +87,7 @@ class WorldNode(Node):
         self._target: list[list[int]] = []
         self._dirty = False
         self._plans: dict[str, Plan] = {}
+        self._answers: dict[str, tuple[Any, Any]] = {}
         self._plan_rules: dict[str, str] = {}
         self._wanted = ''
         self._journal: Optional[WorldJournal] = None
@@ -218,9 +221,29 @@ class WorldNode(Node):
             self._last_state = 0.0
             self._publish()
 
+    def _answered_before(self, request: Any) -> Optional[Any]:
+        """The answer given to this very request (a robot asking again after a lost answer),
+        or None: a repeat is answered, never performed twice."""
+        seen = self._answers.get(request.robot_id)
+        return seen[1] if seen is not None and seen[0] == request else None
+
+    def _remember(self, request: Any, response: Any) -> Any:
+        """Keep ``response`` as the answer to ``request`` (the last one per robot id, for at
+        most :data:`ANSWERS_KEPT` ids), and return it."""
+        self._answers.pop(request.robot_id, None)
+        self._answers[request.robot_id] = (request, response)
+        while len(self._answers) > ANSWERS_KEPT:
+            del self._answers[next(iter(self._answers))]
+        return response
+
     @common.guarded
     def _on_step(self, request: ExecuteStep.Request, response: ExecuteStep.Response):
         """All the actions of one step at once (robots whose actions take no time)."""
+        before = self._answered_before(request)
+        return before if before is not None else self._remember(
+            request, self._perform_step(request, response))
+
+    def _perform_step(self, request: ExecuteStep.Request, response: ExecuteStep.Response):
         response.request_id = request.request_id
         if self.world is None:
             response.accepted, response.reason = False, 'no plan yet: the world has no grid'
@@ -252,6 +275,12 @@ class WorldNode(Node):
 
     @common.guarded
     def _on_action(self, request: WorldAction.Request, response: WorldAction.Response):
+        """One physical action of one robot."""
+        before = self._answered_before(request)
+        return before if before is not None else self._remember(
+            request, self._perform_action(request, response))
+
+    def _perform_action(self, request: WorldAction.Request, response: WorldAction.Response):
         response.request_id = request.request_id
         world = self.world
         if world is None:
