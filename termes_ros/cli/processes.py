@@ -94,6 +94,25 @@ class TeamProcesses:
         proc.send_signal(signal.SIGKILL)
         proc.wait()
 
+    def signal(self, name: str, number: int) -> None:
+        """Send signal ``number`` to ``name`` (SIGSTOP, SIGCONT: a frozen process)."""
+        self.procs[name].send_signal(number)
+
+    def exit_code(self, name: str) -> Optional[int]:
+        """``name``'s exit code once it ended by itself (None: running, or never started)."""
+        proc = self.procs.get(name)
+        return None if proc is None else proc.poll()
+
+    def forget(self, name: str) -> None:
+        """Stop watching ``name``, which ended (an end that was expected)."""
+        self.procs.pop(name, None)
+
+    def stop_one(self, name: str) -> int:
+        """Stop ``name`` as :meth:`stop` does and return its exit code."""
+        proc = self.procs.pop(name)
+        stop_processes([proc])
+        return proc.returncode
+
     def exited(self) -> Optional[tuple[str, int]]:
         """The first live process (in start order) that exited by itself and its code, or
         None."""

@@ -35,6 +35,8 @@ class TeamObserver(Node):
         super().__init__('team_observer', **kwargs)
         self.plan_msg: Optional[PlanMsg] = None
         self.plan: Optional[Plan] = None
+        self.plans: dict[str, Plan] = {}
+        self._heard: dict[str, tuple[PlanMsg, Plan, str]] = {}
         self.rules = ''
         self.progress: Optional[Progress] = None
         self.world: Optional[WorldState] = None
@@ -66,12 +68,17 @@ class TeamObserver(Node):
                                      self._on_robot, common.latched(common.ROBOT_STATE_DEPTH))
 
     def _on_plan(self, msg: PlanMsg) -> None:
+        """Keep every plan heard; the one followed is the coordinator's, once progress names
+        it (a competing planner's plan is kept, not followed)."""
         try:
             plan, rules = plan_of(msg), rules_of(msg)
         except TermesInputError as exc:
             self.get_logger().warn(f'plan {msg.plan_id} ignored: {exc}')
             return
-        self.plan_msg, self.plan, self.rules = msg, plan, rules
+        self.plans[msg.plan_id] = plan
+        self._heard[msg.plan_id] = (msg, plan, rules)
+        if self.progress is None or self.progress.plan_id in ('', msg.plan_id):
+            self.plan_msg, self.plan, self.rules = msg, plan, rules
 
     def _on_batches(self, msg: BatchPlan) -> None:
         """The coordinator's latest cut replaces the one before (a re-cut moves only batches
@@ -89,6 +96,10 @@ class TeamObserver(Node):
             self.progress = progress_of(msg)
         except TermesInputError as exc:
             self.get_logger().warn(f'progress ignored: {exc}')
+            return
+        heard = self._heard.get(msg.plan_id)
+        if heard is not None and heard[0] is not self.plan_msg:
+            self.plan_msg, self.plan, self.rules = heard
 
     def _on_motion(self, msg: RobotMotion) -> None:
         try:
@@ -97,6 +108,11 @@ class TeamObserver(Node):
             self.get_logger().warn(f'motion ignored: {exc}')
 
     def _on_world(self, msg: WorldState) -> None:
+        try:
+            matrix_of(msg.heights)
+        except TermesInputError as exc:
+            self.get_logger().warn(f'world state ignored: {exc}')
+            return
         self.world = msg
 
     def _on_robot(self, msg: RobotState) -> None:
