@@ -29,7 +29,7 @@ import sys
 import tempfile
 
 from termes_ros.cli.chaos import ChaosRun, plan_faults, RunReport
-from termes_ros.cli.options import add_team_tree_argument, env_domain
+from termes_ros.cli.options import add_place_arguments, add_team_tree_argument
 from termes_ros.cli.private_disk import private_mounts, SmallDisk
 from termes_ros.cli.team_run import run_team, TeamOptions
 from termes_ros.planning.errors import TermesInputError
@@ -179,11 +179,6 @@ def register(benches: argparse._SubParsersAction) -> None:
                         help='CPU hog processes (default: one per core)')
     parser.add_argument('--max-ratio', type=float, default=3.0,
                         help='slowest run allowed, in fault-free times (default: 3)')
-    parser.add_argument('--domain-id', type=int, default=env_domain(50),
-                        help='ROS_DOMAIN_ID of the teams (default: $ROS_DOMAIN_ID, else 50)')
-    parser.add_argument('--timeout', type=float, default=300.0,
-                        help='give up a run after this many seconds (default: 300)')
-    parser.add_argument('--log-dir', help='directory for the logs and the journals '
-                        '(default: a new temporary directory)')
+    add_place_arguments(parser, 50, 300.0, 'the logs and the journals')
     add_team_tree_argument(parser)
     parser.set_defaults(func=_run)

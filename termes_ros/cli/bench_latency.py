@@ -33,7 +33,7 @@ import tempfile
 import time
 
 from termes_ros.cli.netns import DelayedLink, EchoResult, missing_support, udp_echo
-from termes_ros.cli.options import env_domain
+from termes_ros.cli.options import add_place_arguments
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.schedule import RULES
 from termes_ros.planning.structure import load_structure
@@ -215,10 +215,6 @@ def register(benches: argparse._SubParsersAction) -> None:
     parser.add_argument('--queue', type=int, default=1024,
                         help='most packets waiting in each direction of a link (default: 1024)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the loss (default: 0)')
-    parser.add_argument('--domain-id', type=int, default=env_domain(42),
-                        help='ROS_DOMAIN_ID of the runs (default: $ROS_DOMAIN_ID, else 42)')
-    parser.add_argument('--timeout', type=float, default=600.0,
-                        help='give up a run after this many seconds (default: 600)')
-    parser.add_argument('--log-dir', help="directory for the runs' logs and summaries "
-                        '(default: a temporary directory, removed afterwards)')
+    add_place_arguments(parser, 42, 600.0, "the runs' logs and summaries",
+                        'a temporary directory, removed afterwards')
     parser.set_defaults(func=_run)

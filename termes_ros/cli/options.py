@@ -174,14 +174,21 @@ def add_run_arguments(parser: argparse.ArgumentParser, domain_id: int = TeamOpti
                       timeout: float = TeamOptions.timeout,
                       logs: str = "the processes' logs") -> None:
     """``--rules --domain-id --timeout --log-dir``: how any team run (``termes team``,
-    ``bench team``, ``bench faults``) is held, with the defaults given."""
+    ``bench team``) is held, with the defaults given."""
     add_rules_argument(parser, "paper: the paper's model, robots pass through each other; dag: "
                                'robots have bodies and run the collision-free schedule as an '
                                'action dependency graph', TeamOptions.rules)
+    add_place_arguments(parser, domain_id, timeout, logs)
+
+
+def add_place_arguments(parser: argparse.ArgumentParser, domain_id: int, timeout: float,
+                        logs: str, temporary: str = 'a new temporary directory') -> None:
+    """``--domain-id --timeout --log-dir``: where a run of real processes is held (its ROS
+    domain, how long it may take, where its logs go: else ``temporary``), with the defaults
+    given."""
     parser.add_argument('--domain-id', type=int, default=env_domain(domain_id),
-                        help=f'ROS_DOMAIN_ID of the team (default: $ROS_DOMAIN_ID, else '
+                        help=f'ROS_DOMAIN_ID of the runs (default: $ROS_DOMAIN_ID, else '
                         f'{domain_id})')
     parser.add_argument('--timeout', type=float, default=timeout,
                         help='give up a run after this many seconds (default: %(default)g)')
-    parser.add_argument('--log-dir', help=f'directory for {logs} '
-                        '(default: a new temporary directory)')
+    parser.add_argument('--log-dir', help=f'directory for {logs} (default: {temporary})')
