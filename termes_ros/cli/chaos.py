@@ -321,11 +321,8 @@ class ChaosRun:
                     self.report.problems.append('the coordinator ran on a torn journal')
             else:
                 self._stopped_by_journal(name, code, why)
-            if why == FILL_DISK and not any(w == FILL_DISK for w, _ in self._expected.values()):
-                self.disk.free()
-                for node in NEEDS[FILL_DISK]:
-                    if node not in team.procs:
-                        team.start(node)
+            if why == FILL_DISK:
+                self._free_disk(now)
         exited = team.exited()
         if exited is not None and exited[0] not in self._expected:
             name, code = exited
@@ -344,9 +341,23 @@ class ChaosRun:
                                         f'{last!r}')
         if why == TEAR_JOURNAL:  # the recovery docs/faults.md gives: move it aside, restart
             self._tears += 1
-            for path in self.journal_dir.glob('coordinator.sqlite*'):
-                path.rename(path.with_name(f'{path.name}.torn{self._tears}'))
+            for file_name in ('coordinator.sqlite', 'coordinator.sqlite-journal'):
+                path = self.journal_dir / file_name
+                if path.exists():
+                    path.rename(path.with_name(f'{file_name}.torn{self._tears}'))
             team.start(name)
+
+    def _free_disk(self, now: float) -> None:
+        """A node stopped on the full disk (or never wrote to it): free it, start again the
+        nodes that stopped, and give the other node two more seconds to fail on a write it
+        began before."""
+        self.disk.free()
+        for node in NEEDS[FILL_DISK]:
+            if node not in self.team.procs:
+                self.team.start(node)
+            elif node in self._expected:
+                why, deadline = self._expected[node]
+                self._expected[node] = (why, min(deadline, now + 2.0))
 
     def _rogue_ended(self, code: Optional[int]) -> None:
         team = self.team
