@@ -162,3 +162,54 @@ def test_a_repeated_world_request_is_answered_again_not_performed_again(graph) -
     fresh = op.call(WorldAction, **dict(move, request_id=8))
     assert not fresh.accepted and world.world.accepted == actions
     planner.destroy_node()
+
+
+def _spinning(*make_nodes):
+    """A context of its own whose nodes (``make(context)`` each) spin in a thread; returns
+    (nodes, stop)."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    nodes = [make(context) for make in make_nodes]
+    for node in nodes:
+        executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+
+    def stop() -> None:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        thread.join(timeout=5)
+    return nodes, stop
+
+
+def test_a_coordinator_without_its_journal_takes_up_the_plan_the_world_holds(ros_env) -> None:
+    """The coordinator's journal was lost and two planners publish: the restarted coordinator
+    builds the plan the world holds in use, not the first plan it hears."""
+    (world, op), stop = _spinning(lambda c: WorldNode(context=c), Operator)
+    (first,), stop_first = _spinning(lambda c: CoordinatorNode(context=c))
+    stop_second = None
+    try:
+        planner, stop_planner = _spinning(lambda c: publish(c, message(PLAN)))
+        wait_for(lambda: world.world is not None and world._plan_id == plan_id(PLAN))
+        entry = PLAN.steps[0].path[0]
+        assert op.call(WorldAction, robot_id='r1', request_id=1,
+                       action=WorldAction.Request.ACTION_MOVE, cell=cell_msg(entry)).accepted
+        stop_first()
+        stop_planner()
+        _, stop_other = _spinning(lambda c: publish(c, message(OTHER)))  # heard first
+        (second,), stop_second = _spinning(lambda c: CoordinatorNode(context=c))
+        time.sleep(1.5)
+        _, stop_planner = _spinning(lambda c: publish(c, message(PLAN)))
+        wait_for(lambda: second.coordinator.plan_id != '')
+        time.sleep(1.0)
+        assert second.coordinator.plan_id == plan_id(PLAN)
+        assert world._plan_id == plan_id(PLAN)
+        stop_other()
+        stop_planner()
+    finally:
+        if stop_second is not None:
+            stop_second()
+        stop()

@@ -100,8 +100,10 @@ def test_the_world_service_refuses_a_collision_and_publishes_motions(graph):
     second = call(WorldAction, common.WORLD_ACTION_SERVICE, robot_id='r2', request_id=1,
                   action=move, cell=cell_msg(entry))
     assert not second.accepted and second.reason.startswith('collision:')
+    # under dag rules the coordinator may take r1 off meanwhile (it holds no lease): a retire
     _wait(lambda: observer.world.collisions_refused == 1
-          and observer.bodies.report().total == 0 and len(observer.bodies.motions) == 1)
+          and observer.bodies.report().total == 0
+          and [m.kind for m in observer.bodies.motions if m.kind != 'retire'] == ['move'])
     client.destroy_node()
 
 

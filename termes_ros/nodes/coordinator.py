@@ -57,12 +57,18 @@ from termes_ros.nodes.convert import (assignment_msg, batch_plan_msg,
                                       progress_msg, revision_msg, rules_of, seconds_of,
                                       verified_plan_of)
 from termes_ros.planning.errors import TermesInputError
+from termes_ros.planning.plan import Plan
 from termes_ros.planning.reschedule import RobotParts, schedule_rest
 from termes_ros.planning.schedule import paper_batches
 
 ADMIN_TOKEN_ENV = 'TERMES_ADMIN_TOKEN'
 PLANS_HEARD = 8
 """Depth of the plan subscription: each planner's latched plan arrives, so a second one shows."""
+WORLD_WAIT_SECONDS = 3.0
+"""How long a coordinator with no build waits for the world's state before it takes up a plan
+(it takes up the plan the world holds, when the world holds one)."""
+STATE_SILENCE_SECONDS = 1.0
+"""How long a world node found without a state message is taken to hold no plan."""
 TICK_SECONDS = 0.1
 """Period of the housekeeping timer (leases, world sync); its lateness is the executor lag."""
 REPUBLISH_SECONDS = 5.0
@@ -111,6 +117,10 @@ class CoordinatorNode(Node):
                                 'dag rules: longest wait for the planned team before the first '
                                 'schedule revision, s')
         self._world_record: Optional[WorldRecord] = None
+        self._held_plans: dict[str, tuple[PlanMsg, Plan, str]] = {}
+        self._world_wait_until = time.monotonic() + WORLD_WAIT_SECONDS
+        self._awaited_plan = ''
+        self._world_found: Optional[float] = None
         self._world_waiters: list[Future] = []
         self.coordinator = Coordinator(lease, journal=Journal(journal) if journal else None,
                                        world=lambda: self._world_record, gather_seconds=gather)
@@ -192,6 +202,52 @@ class CoordinatorNode(Node):
         except TermesInputError as exc:
             self.get_logger().error(f'plan {msg.plan_id} refused: {exc}')
             return
+        if self.coordinator.plan_id:
+            self._load(msg, plan, rules)
+            return
+        if len(self._held_plans) < PLANS_HEARD:
+            self._held_plans[msg.plan_id] = (msg, plan, rules)
+        self._choose_plan()
+
+    def _choose_plan(self) -> None:
+        """With no build yet (no journal, or a journal lost), take up the plan the world
+        holds when it holds one in use: two planners may publish, and the world only follows
+        a plan it can build. Plans heard wait for the world's first state
+        (:meth:`_no_world_state`); then the first plan heard is taken, unless the world holds
+        another plan in use, which is waited for (its planner republishes it)."""
+        if self.coordinator.plan_id or not self._held_plans:
+            return
+        world = self._world_record
+        if world is None and not self._no_world_state():
+            return
+        held = self._held_plans.get(world.plan_id) if world is not None else None
+        if held is None and world is not None and world.plan_id and (
+                world.done_by or world.busy or any(map(any, world.heights or []))):
+            if self._awaited_plan != world.plan_id:
+                self._awaited_plan = world.plan_id
+                self.get_logger().warn(f'waiting for plan {world.plan_id}, which the world '
+                                       f'holds; not taking {", ".join(self._held_plans)}')
+            return
+        chosen = held or next(iter(self._held_plans.values()))
+        others = [h for pid, h in self._held_plans.items() if pid != chosen[0].plan_id]
+        self._held_plans.clear()
+        for heard in [chosen] + others:  # the others are refused as competing plans
+            self._load(*heard)
+
+    def _no_world_state(self) -> bool:
+        """Whether to stop waiting for the world's first state: a world node is there and has
+        published none for :data:`STATE_SILENCE_SECONDS` (it holds no plan: it publishes
+        every half second while it holds one), or none was found within
+        :data:`WORLD_WAIT_SECONDS` of this node's start."""
+        now = time.monotonic()
+        if not self._world_action.service_is_ready():
+            self._world_found = None
+            return now >= self._world_wait_until
+        if self._world_found is None:
+            self._world_found = now
+        return now - self._world_found >= STATE_SILENCE_SECONDS
+
+    def _load(self, msg: PlanMsg, plan: Plan, rules: str) -> None:
         ack = self.coordinator.load_plan(plan, msg.robots, rules, reset=self._auto_reset)
         if ack.accepted:
             self._refused_plan = None
@@ -433,6 +489,7 @@ class CoordinatorNode(Node):
                                    f'robots: {len(batches)} batches (revision {revision})')
 
     def _tick(self) -> None:
+        self._choose_plan()
         stalled = self._lag.tick(time.monotonic())
         if stalled > self.coordinator.lease_seconds / 2:
             # This node was not listening (starved of CPU, or a long callback): robots could
