@@ -60,7 +60,8 @@ def _run(args: argparse.Namespace) -> int:
                 clean = False
                 print(f'       not clean: {summary.error or summary.count_problems[:2]}'
                       f' refused={summary.refused_actions} '
-                      f'violations={summary.rule_violations[:2]}')
+                      f'violations={summary.rule_violations[:2]} '
+                      f'motions missed by the observer={summary.motions_missed}')
     return 0 if clean else 1
 
 

@@ -76,6 +76,9 @@ class TeamSummary:
     count_problems: list[str] = field(default_factory=list)
     heights_match_target: bool = False
     executed_order: list[int] = field(default_factory=list)
+    motions_missed: int = 0
+    """Accepted world actions whose motion the observer never got: the rule and body checks
+    read that stream, so with motions missed their findings may be the observer's own."""
     final_heights: list[list[int]] = field(default_factory=list)
     error: str = ''
 
@@ -185,6 +188,8 @@ def fill_summary(summary: TeamSummary, observer, wall: float) -> None:
         summary.collisions_refused = observer.world.collisions_refused
         summary.collisions_modelled = observer.world.collisions_modelled
         summary.final_heights = observer.heights()
+        summary.motions_missed = max(0, observer.world.actions_accepted
+                                     - len(observer.bodies.motions))
         summary.heights_match_target = (observer.plan is not None
                                         and summary.final_heights == observer.plan.target)
     bodies = observer.bodies.report()
