@@ -53,7 +53,7 @@ class Soak:
     @property
     def worst_ratio(self) -> float:
         """The slowest run's wall time over the fault-free time."""
-        return max((r.wall_seconds / self.baseline_seconds for r in self.runs), default=0.0)
+        return max((r.finished_seconds / self.baseline_seconds for r in self.runs), default=0.0)
 
     def ok(self, max_ratio: float) -> bool:
         """Every run met every target."""
@@ -81,8 +81,8 @@ def soak(opts: TeamOptions, runs: int, kills: int, lease: float, seed: int, full
         raise TermesInputError(f'the fault-free run of {name} failed: '
                                f'{baseline.error or "not clean"} '
                                f'(logs in {base_dir / name / "fault-free"})')
-    result = Soak(opts.rules, opts.robots, baseline.wall_seconds)
-    print(f'{name}: fault-free {baseline.wall_seconds:.1f} s', flush=True)
+    result = Soak(opts.rules, opts.robots, baseline.finished_seconds)
+    print(f'{name}: fault-free {baseline.finished_seconds:.1f} s', flush=True)
     for i in range(runs):
         run_dir = base_dir / name / f'run{i + 1}'
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -94,7 +94,7 @@ def soak(opts: TeamOptions, runs: int, kills: int, lease: float, seed: int, full
             if disk is not None:
                 disk.unmount()
         result.runs.append(report)
-        print(f'{name} run {i + 1}: {run_line(report, baseline.wall_seconds)}', flush=True)
+        print(f'{name} run {i + 1}: {run_line(report, baseline.finished_seconds)}', flush=True)
         for event in report.events:
             print(f'  - {event}', flush=True)
     return result
@@ -105,7 +105,7 @@ def run_line(r: RunReport, baseline: float) -> str:
     words = [f'{r.faults} faults', 'completed' if r.completed else 'NOT COMPLETED',
              'target' if r.heights_match_target else 'HEIGHTS WRONG',
              f'twice {r.executed_twice}', f'never {r.never_executed}',
-             f'{r.wall_seconds:.1f} s ({r.wall_seconds / baseline:.2f}x)']
+             f'finished in {r.finished_seconds:.1f} s ({r.finished_seconds / baseline:.2f}x)']
     words += [f'TRACEBACK in {", ".join(r.tracebacks)}'] if r.tracebacks else []
     words += [f'PROBLEM {p}' for p in r.problems]
     words += [f'ERROR {r.error}'] if r.error else []

@@ -25,7 +25,7 @@ What the run shows (:class:`RunReport`), each from outside the nodes' own books:
 coordinator reported the build finished; whether the world's final heights equal the structure
 file's, padded (from the world topic); steps executed twice and never (from the world's motion
 stream: block operations per cell against the plan); the logs holding a traceback; the one-line
-errors that were expected and missing; and the run's wall time.
+errors that were expected and missing; and when the build was first reported finished.
 """
 
 from __future__ import annotations
@@ -111,7 +111,9 @@ class RunReport:
     never_executed: int = 0
     tracebacks: list[str] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
-    wall_seconds: float = 0.0
+    finished_seconds: float = 0.0
+    """From the first process start until the coordinator first reported the build finished
+    (0: never)."""
     error: str = ''
 
     @property
@@ -211,7 +213,6 @@ class ChaosRun:
                     self.team.start(name)
                 self.report.error = self._drive(executor, start)
                 spin_until(executor, self._settled, 30.0)
-                self.report.wall_seconds = time.monotonic() - start
             finally:
                 self.team.stop()
                 self._account()
@@ -243,8 +244,10 @@ class ChaosRun:
             error = self._check_processes(now)
             if error:
                 return error
-            if (progress is not None and progress.state == BuildState.FINISHED and not waiting
-                    and not self._timeline and not self._expected):
+            finished = progress is not None and progress.state == BuildState.FINISHED
+            if finished and not self.report.finished_seconds:
+                self.report.finished_seconds = now - start
+            if finished and not waiting and not self._timeline and not self._expected:
                 return ''
             if now - start > self.opts.timeout:
                 return f'timed out after {self.opts.timeout:.0f} s'

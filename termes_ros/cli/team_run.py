@@ -67,6 +67,8 @@ class TeamSummary:
     batches: int = 0
     revisions: int = 0
     wall_seconds: float = 0.0
+    finished_seconds: float = 0.0
+    """From the first process start until the coordinator first reported the build finished."""
     build_seconds: float = 0.0
     refused_actions: int = -1
     collisions_refused: int = -1
@@ -140,6 +142,7 @@ def run_team(opts: TeamOptions, on_progress: Callable[[object], None] = lambda p
             for name in commands:
                 team.start(name)
             summary.error = _watch(opts, observer, executor, team, start, log_dir, on_progress)
+            summary.finished_seconds = time.monotonic() - start
             spin_until(executor, lambda: build_settled(observer), SETTLE_SECONDS)
         finally:
             team.stop()
