@@ -196,6 +196,11 @@ class ChaosRun:
         self._expected: dict[str, tuple[str, float]] = {}
         """Processes that must end by themselves: name -> (why, by when)."""
         self._tears = 0
+        self._main_plan = ''
+        """The plan the coordinator builds first: the team's planner's (once that build is
+        finished, a coordinator may take up a plan a second planner still publishes)."""
+        self._progress = None
+        """The latest progress of the main plan."""
 
     def run(self) -> RunReport:
         """Build once under the faults and account for it."""
@@ -230,7 +235,12 @@ class ChaosRun:
         while True:
             spin_once(executor, 0.05)
             now = time.monotonic()
-            progress = self.observer.progress
+            heard = self.observer.progress
+            if heard is not None and heard.plan_id:
+                self._main_plan = self._main_plan or heard.plan_id
+                if heard.plan_id == self._main_plan:
+                    self._progress = heard
+            progress = self._progress
             share = (progress.steps_done / progress.steps_total
                      if progress is not None and progress.steps_total else 0.0)
             for fault in [f for f in waiting if share >= f.share and not (
@@ -339,7 +349,7 @@ class ChaosRun:
         log = team.log_path(name)
         team.forget(name)
         last = (log.read_text().strip().splitlines() or [''])[-1]
-        if code != 2 or not last.startswith('termes: error: journal '):
+        if code != 2 or not (last.startswith('termes: error: ') and 'journal' in last):
             self.report.problems.append(f'{name} on a {why}: exit code {code}, last line '
                                         f'{last!r}')
         if why == TEAR_JOURNAL:  # the recovery docs/faults.md gives: move it aside, restart
@@ -396,14 +406,14 @@ class ChaosRun:
 
     def _account(self) -> None:
         report, observer = self.report, self.observer
-        progress = observer.progress
+        progress = self._progress
         if progress is not None:
-            report.completed = progress.state == BuildState.FINISHED
+            report.completed = bool(report.finished_seconds)
             report.steps_done, report.steps_total = progress.steps_done, progress.steps_total
         target = self._target()
         report.heights_match_target = target is not None and np.array_equal(
             np.array(observer.heights()), target)
-        plan = observer.plans.get(progress.plan_id) if progress is not None else None
+        plan = observer.plans.get(self._main_plan)
         if plan is not None:
             report.executed_twice, report.never_executed = executions_off_plan(
                 plan, observer.bodies.motions)
