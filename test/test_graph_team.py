@@ -12,13 +12,14 @@ from __future__ import annotations
 import threading
 import time
 
+import numpy as np
 import pytest
 
 from termes_ros.fleet.agent import Agent, GraphLink, LocalCoordinatorLink
 from termes_ros.fleet.coordinator import Coordinator, WorldRecord
 from termes_ros.fleet.driver import Pace, SimulatedDriver, local_world_link
 from termes_ros.fleet.graph_robot import Board, Count, WorldView
-from termes_ros.fleet.graph_run import Phase
+from termes_ros.fleet.graph_run import Phase, Revision
 from termes_ros.fleet.observer import BLOCK_KINDS, BodyObserver, RuleObserver
 from termes_ros.fleet.status import ClaimStatus, RobotMode
 from termes_ros.fleet.world import World
@@ -232,6 +233,33 @@ def test_no_revision_is_cut_from_a_world_older_than_the_robots_last_action():
     job = coordinator.revision_job()
     assert job is not None and job.robots == ('r1',) and job.done == frozenset()
     assert coordinator.revision_job() is None  # one cut at a time
+
+
+def test_a_count_of_another_revision_or_robot_leaves_the_world_mark_alone():
+    """A rogue's count (another epoch, or no member) once claimed 2^32 - 1 world actions and so
+    held every later cut back for good: the build stalled at its first drain."""
+    coordinator = Coordinator(world=lambda: None, gather_seconds=0.0)
+    coordinator.load_plan(CASTLE, 1, DAG)
+    session = coordinator.register('r1').session
+    assert coordinator.heartbeat('r1', session).accepted
+    graph = coordinator.graph
+    graph.adopt(('r1',), schedule_rest(CASTLE, (), np.zeros(CASTLE.shape, int), 1))
+    for epoch, number, robot in (('forged', graph.number, 'r1'),
+                                 (graph.epoch, graph.number + 7, 'r1'),
+                                 (graph.epoch, graph.number, 'ghost')):
+        coordinator.counted(robot, epoch, number, False, False, 2 ** 32 - 1)
+    assert graph.world_mark == 0
+    coordinator.counted('r1', graph.epoch, graph.number, False, False, 12)
+    assert graph.world_mark == 12
+
+
+def test_a_count_of_another_revision_does_not_hide_a_robots_count():
+    board = Board()
+    real = Revision('p', 'e1', 3, Phase.RUNNING, ('r1',), None)
+    board.heard_count(Count('r1', 'e1', 3, 9, True))
+    board.heard_count(Count('r1', 'forged', 2 ** 31 - 1, 2 ** 32 - 1, False))
+    board.heard_count(Count('r1', 'e1', 2, 1, False))  # a late copy of an older count
+    assert board.count('r1', real) == Count('r1', 'e1', 3, 9, True)
 
 
 def test_dag_rules_hand_out_no_steps():

@@ -47,6 +47,8 @@ RETRIES = 50
 """Tries of an action refused because another robot was in the way, before giving up."""
 HOME_SECONDS = 30.0
 """Longest time a robot tries to get home before it gives up (mode failed)."""
+REVISIONS_KEPT = 4
+"""Revisions whose counts a board keeps per robot."""
 WAIT_SAY_SECONDS = 5.0
 """After this long on one wait a robot says what it waits for (then every as long again)."""
 
@@ -86,7 +88,7 @@ class Board:
     def __init__(self) -> None:
         self._cond = threading.Condition()
         self._revision: Optional[Revision] = None
-        self._counts: dict[str, Count] = {}
+        self._counts: dict[str, dict[tuple[str, int], Count]] = {}
 
     def heard_revision(self, revision: Revision) -> None:
         """A revision arrived."""
@@ -95,9 +97,17 @@ class Board:
             self._cond.notify_all()
 
     def heard_count(self, count: Count) -> None:
-        """A robot's count arrived (a newer one replaces it)."""
+        """A robot's count arrived: it replaces that robot's count of the same revision; the
+        counts of the :data:`REVISIONS_KEPT` revisions heard last are kept per robot, so a late
+        copy of an old count, or a count of a revision that does not exist, does not hide the
+        count that matters."""
         with self._cond:
-            self._counts[count.robot_id] = count
+            kept = self._counts.setdefault(count.robot_id, {})
+            key = (count.epoch, count.number)
+            kept.pop(key, None)
+            kept[key] = count
+            while len(kept) > REVISIONS_KEPT:
+                del kept[next(iter(kept))]
             self._cond.notify_all()
 
     @property
@@ -109,10 +119,7 @@ class Board:
     def count(self, robot_id: str, revision: Revision) -> Optional[Count]:
         """``robot_id``'s latest count for ``revision`` (None: none heard)."""
         with self._cond:
-            c = self._counts.get(robot_id)
-        if c is None or (c.epoch, c.number) != (revision.epoch, revision.number):
-            return None
-        return c
+            return self._counts.get(robot_id, {}).get((revision.epoch, revision.number))
 
     def wait(self, seconds: float) -> None:
         """Wait until something new is heard, at most ``seconds``."""

@@ -132,10 +132,11 @@ class GraphRun:
         """A robot published its count of completed actions of revision ``number``: whether it
         stopped, and how fresh the world was after its last action. Returns whether the robot is
         newly *stranded*: stopped on the grid, unable to get home (the caller takes its body off
-        the world; it is gone)."""
-        self.world_mark = max(self.world_mark, world_actions)
+        the world; it is gone). A count of another revision, or of a robot that is no member,
+        changes nothing: a forged count's freshness would hold every later cut back for good."""
         if epoch != self.epoch or number != self.number or robot_id not in self.robots:
             return False
+        self.world_mark = max(self.world_mark, world_actions)
         self._stopped[robot_id] = stopped
         if stranded and robot_id not in self._gone:
             self.gone(robot_id)
