@@ -196,6 +196,7 @@ class ChaosRun:
         self._expected: dict[str, tuple[str, float]] = {}
         """Processes that must end by themselves: name -> (why, by when)."""
         self._tears = 0
+        self._disk_stopped: set[str] = set()
         self._main_plan = ''
         """The plan the coordinator builds first: the team's planner's (once that build is
         finished, a coordinator may take up a plan a second planner still publishes)."""
@@ -352,6 +353,8 @@ class ChaosRun:
         if code != 2 or not (last.startswith('termes: error: ') and 'journal' in last):
             self.report.problems.append(f'{name} on a {why}: exit code {code}, last line '
                                         f'{last!r}')
+        if why == FILL_DISK:
+            self._disk_stopped.add(name)
         if why == TEAR_JOURNAL:  # the recovery docs/faults.md gives: move it aside, restart
             self._tears += 1
             for file_name in ('coordinator.sqlite', 'coordinator.sqlite-journal'):
@@ -362,13 +365,15 @@ class ChaosRun:
 
     def _free_disk(self, now: float) -> None:
         """A node stopped on the full disk (or never wrote to it): free it, start again the
-        nodes that stopped, and give the other node two more seconds to fail on a write it
-        began before."""
+        nodes that stopped on it (only those: another fault may have a node down meanwhile,
+        and will start it itself), and give the other node two more seconds to fail on a write
+        it began before."""
         self.disk.free()
+        for node in sorted(self._disk_stopped):
+            self.team.start(node)
+        self._disk_stopped.clear()
         for node in NEEDS[FILL_DISK]:
-            if node not in self.team.procs:
-                self.team.start(node)
-            elif node in self._expected:
+            if node in self._expected:
                 why, deadline = self._expected[node]
                 self._expected[node] = (why, min(deadline, now + 2.0))
 

@@ -80,7 +80,11 @@ class TeamProcesses:
         return self._log_dir / (f'{name}.log' if n == 1 else f'{name}.{n}.log')
 
     def start(self, name: str) -> None:
-        """Start (or restart) ``name``; each start logs to its own file."""
+        """Start (or restart) ``name``, which must not be running; each start logs to its own
+        file."""
+        running = self.procs.get(name)
+        if running is not None and running.poll() is None:
+            raise RuntimeError(f'{name} is running already')
         self._starts[name] = self._starts.get(name, 0) + 1
         with open(self.log_path(name), 'w') as log:
             proc = subprocess.Popen(self._commands[name], env=self._env, stdout=log,
