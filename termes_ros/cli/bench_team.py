@@ -61,7 +61,8 @@ def _run(args: argparse.Namespace) -> int:
                 print(f'       not clean: {summary.error or summary.count_problems[:2]}'
                       f' refused={summary.refused_actions} '
                       f'violations={summary.rule_violations[:2]} '
-                      f'motions missed by the observer={summary.motions_missed}')
+                      f'motions missed by the observer={summary.motions_missed} '
+                      f'heights equal the target={summary.heights_match_target}')
     return 0 if clean else 1
 
 
