@@ -195,6 +195,8 @@ class ChaosRun:
         self.report = RunReport()
         self._expected: dict[str, tuple[str, float]] = {}
         """Processes that must end by themselves: name -> (why, by when)."""
+        self._timeline: list[tuple[float, Fault]] = []
+        """Faults (and their follow-ups) due at a time: (when, fault)."""
         self._tears = 0
         self._disk_stopped: set[str] = set()
         self._main_plan = ''
@@ -232,7 +234,6 @@ class ChaosRun:
         """Spin and inject the faults when they come due, until the build is finished and
         every fault is done; '' or why not."""
         waiting = list(self.faults)
-        self._timeline: list[tuple[float, Fault]] = []
         while True:
             spin_once(executor, 0.05)
             now = time.monotonic()
@@ -340,16 +341,15 @@ class ChaosRun:
         exited = team.exited()
         if exited is not None and exited[0] not in self._expected:
             name, code = exited
-            tail = ' | '.join(team.log_path(name).read_text().strip().splitlines()[-2:])
+            tail = ' | '.join(team.log_tail(name, 2))
             return f'{name} exited with code {code}: {tail}'
         return ''
 
     def _stopped_by_journal(self, name: str, code: int, why: str) -> None:
         """``name`` stopped on a bad journal (``why``): check its last words, recover it."""
         team = self.team
-        log = team.log_path(name)
+        last = (team.log_tail(name, 1) or [''])[0]
         team.forget(name)
-        last = (log.read_text().strip().splitlines() or [''])[-1]
         if code != 2 or not (last.startswith('termes: error: ') and 'journal' in last):
             self.report.problems.append(f'{name} on a {why}: exit code {code}, last line '
                                         f'{last!r}')
@@ -383,7 +383,7 @@ class ChaosRun:
             team.stop_one('rogue')
             self.report.problems.append('the rogue participant did not end')
             return
-        said = (team.log_path('rogue').read_text().strip().splitlines() or [''])[-1]
+        said = (team.log_tail('rogue', 1) or [''])[0]
         team.forget('rogue')
         if code != 0 or not said.endswith(' 0 accepted'):
             self.report.problems.append(f'rogue participant: exit code {code}, {said!r}')
@@ -418,7 +418,7 @@ class ChaosRun:
         target = self._target()
         report.heights_match_target = target is not None and np.array_equal(
             np.array(observer.heights()), target)
-        plan = observer.plans.get(self._main_plan)
+        plan = observer.heard_plan(self._main_plan)
         if plan is not None:
             report.executed_twice, report.never_executed = executions_off_plan(
                 plan, observer.bodies.motions)

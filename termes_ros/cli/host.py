@@ -100,5 +100,5 @@ def exit_report(processes: TeamProcesses) -> Optional[str]:
     if exited is None:
         return None
     name, code = exited
-    tail = processes.log_path(name).read_text().strip().splitlines()[-3:]
+    tail = processes.log_tail(name, 3)
     return f'{name} exited with code {code}: ' + ' | '.join(tail)

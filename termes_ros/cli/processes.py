@@ -79,6 +79,10 @@ class TeamProcesses:
         n = self._starts.get(name, 1)
         return self._log_dir / (f'{name}.log' if n == 1 else f'{name}.{n}.log')
 
+    def log_tail(self, name: str, lines: int) -> list[str]:
+        """The last ``lines`` lines of ``name``'s latest log (fewer when it is shorter)."""
+        return self.log_path(name).read_text(errors='replace').strip().splitlines()[-lines:]
+
     def start(self, name: str) -> None:
         """Start (or restart) ``name``, which must not be running; each start logs to its own
         file."""

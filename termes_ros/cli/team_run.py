@@ -162,7 +162,7 @@ def _watch(opts: TeamOptions, observer, executor, team: TeamProcesses, start: fl
         exited = team.exited()
         if exited is not None:
             name, code = exited
-            tail = team.log_path(name).read_text().strip().splitlines()[-3:]
+            tail = team.log_tail(name, 3)
             return f'{name} exited with code {code}: ' + ' | '.join(tail)
         if time.monotonic() - start > opts.timeout:
             return f'timed out after {opts.timeout:.0f} s (logs in {log_dir})'

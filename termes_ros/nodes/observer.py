@@ -35,7 +35,6 @@ class TeamObserver(Node):
         super().__init__('team_observer', **kwargs)
         self.plan_msg: Optional[PlanMsg] = None
         self.plan: Optional[Plan] = None
-        self.plans: dict[str, Plan] = {}
         self._heard: dict[str, tuple[PlanMsg, Plan, str]] = {}
         self.rules = ''
         self.progress: Optional[Progress] = None
@@ -75,7 +74,6 @@ class TeamObserver(Node):
         except TermesInputError as exc:
             self.get_logger().warn(f'plan {msg.plan_id} ignored: {exc}')
             return
-        self.plans[msg.plan_id] = plan
         self._heard[msg.plan_id] = (msg, plan, rules)
         if self.progress is None or self.progress.plan_id in ('', msg.plan_id):
             self.plan_msg, self.plan, self.rules = msg, plan, rules
@@ -122,6 +120,11 @@ class TeamObserver(Node):
             self._executions.append(Execution(last_step, msg.robot_id,
                                               seconds_of(msg.last_step_started),
                                               seconds_of(msg.last_step_finished)))
+
+    def heard_plan(self, pid: str) -> Optional[Plan]:
+        """Plan ``pid`` if it was heard (any planner's), else None."""
+        heard = self._heard.get(pid)
+        return heard[1] if heard is not None else None
 
     @property
     def batches_complete(self) -> bool:
