@@ -7,16 +7,14 @@ from termes_ros.planning.schedule import DAG, PAPER
 
 BATCH_OF = [0, 0, 1, 1]
 PREDS = [[], [], [0], [1, 2]]
-CELLS = [(0, 0), (0, 1), (0, 0), (0, 1)]
-BLOCK_OPS = [((0, 0), 0.8), ((0, 1), 1.0), ((0, 0), 1.9), ((0, 1), 2.8)]
+WORLD_ORDER = [0, 1, 2, 3]
 
 
-def _observer(rules, runs, block_ops=BLOCK_OPS):
-    observer = RuleObserver(rules, 4, BATCH_OF, PREDS, CELLS)
+def _observer(rules, runs, world_order=WORLD_ORDER):
+    observer = RuleObserver(rules, 4, BATCH_OF, PREDS)
     for sid, rid, start, end in runs:
         observer.record(Execution(sid, rid, start, end))
-    for cell, time in block_ops:
-        observer.record_block_operation(cell, time)
+    observer.record_world_order(world_order)
     return observer
 
 
@@ -39,15 +37,25 @@ def test_paper_flags_overlap_across_batches():
 def test_dag_lets_steps_overlap_but_not_reorder_block_operations():
     overlapping = [(0, 'a', 0.0, 1.0), (1, 'b', 0.5, 1.2), (2, 'a', 1.1, 2.0), (3, 'b', 1.5, 3.0)]
     assert _observer(DAG, overlapping).rule_violations() == []
-    early = [((0, 0), 0.8), ((0, 1), 1.0), ((0, 0), 1.9), ((0, 1), 1.5)]
-    violations = _observer(DAG, overlapping, early).rule_violations()
+    violations = _observer(DAG, overlapping, [0, 1, 3, 2]).rule_violations()
     assert violations == ['step 3 moved its block before its predecessor 2 did']
 
 
-def test_dag_flags_more_block_operations_on_a_cell_than_the_plan_has():
-    extra = BLOCK_OPS + [((0, 0), 3.5)]
-    violations = _observer(DAG, SERIAL, extra).rule_violations()
-    assert violations == ['cell [0, 0] saw 3 block operations, the plan has 2']
+def test_both_rules_flag_a_step_the_world_did_before_its_predecessor():
+    for rules in (PAPER, DAG):
+        assert _observer(rules, SERIAL, [1, 0, 3]).rule_violations() == [
+            'step 3 moved its block before its predecessor 2 did']
+
+
+def test_a_block_the_world_moved_for_a_step_outside_the_plan_is_flagged():
+    violations = _observer(DAG, SERIAL, WORLD_ORDER + [7]).rule_violations()
+    assert violations == ['the world moved a block for step 7, which is not in the plan']
+
+
+def test_the_latest_world_record_replaces_the_earlier_one():
+    observer = _observer(DAG, SERIAL, [0, 1, 3])
+    observer.record_world_order(WORLD_ORDER)
+    assert observer.rule_violations() == []
 
 
 def test_counts_flag_repeats_and_missing_steps():

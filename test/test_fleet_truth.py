@@ -13,6 +13,8 @@ from termes_ros.fleet.driver import perform_step
 from termes_ros.fleet.journal import Journal, JournalError, WorldJournal
 from termes_ros.fleet.status import ClaimStatus, StepState
 from termes_ros.fleet.world import World
+from termes_ros.planning.dag import dag_predecessors
+from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import plan_id
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.schedule import PAPER
@@ -66,9 +68,28 @@ def test_a_world_snapshot_restores_heights_bodies_and_record():
     world.pick_up('r2', None, reservoir=True)
     back = World.from_snapshot(world.snapshot(), CASTLE.steps)
     assert back.heights.tolist() == world.heights.tolist()
-    assert back.done_by == world.done_by and back.plan_id == PID
+    assert list(back.done_by.items()) == list(world.done_by.items()) and back.plan_id == PID
     assert back.robot('r2').carrying and back.taken_from_reservoir == world.taken_from_reservoir
     assert perform_step(back, 'r3', CASTLE.steps[0]).error
+
+
+def test_the_world_keeps_the_order_its_blocks_moved_in_across_a_snapshot():
+    world = _world()
+    later = next(i for i, preds in enumerate(dag_predecessors(CASTLE)) if i and not preds)
+    assert perform_step(world, 'r1', CASTLE.steps[later]).error is None
+    assert perform_step(world, 'r2', CASTLE.steps[0]).error is None
+    order = [(later, 'r1'), (0, 'r2')]
+    assert list(World.from_snapshot(world.snapshot(), CASTLE.steps).done_by.items()) == order
+
+
+def test_a_snapshot_of_another_shape_is_refused_with_one_line():
+    world = _world()
+    assert perform_step(world, 'r1', CASTLE.steps[0]).error is None
+    older = dict(world.snapshot(), done_by={str(CASTLE.steps[0].id): 'r1'})
+    with pytest.raises(TermesInputError, match='not a world snapshot of this version'):
+        World.from_snapshot(older, CASTLE.steps)
+    with pytest.raises(TermesInputError, match='KeyError'):
+        World.from_snapshot({'heights': [[0]]}, CASTLE.steps)
 
 
 def test_a_fake_done_report_is_refused_and_the_step_goes_back():
@@ -217,3 +238,22 @@ def test_a_full_disk_is_one_journal_error(tmp_path, monkeypatch):
     monkeypatch.setattr(journal, '_db', FullDisk(journal._db))
     with pytest.raises(JournalError, match='database or disk is full'):
         journal.record_done(1)
+
+
+def test_after_a_finished_build_another_plan_waits_for_a_cleared_world():
+    small = make_plan([[1]])
+    world = World(*small.shape, small.entries)
+    world.adopt_plan(plan_id(small), small.steps)
+    coord = Coordinator(world=lambda: WorldRecord(world.plan_id, dict(world.done_by),
+                                                  world.heights.tolist()))
+    assert coord.load_plan(small, 1, PAPER).accepted
+    robot = Robot(coord, 'r1')
+    for step in small.steps:
+        assert robot.claim().step.id == step.id
+        assert perform_step(world, 'r1', step).error is None
+        assert robot.report(step.id).accepted
+    assert coord.finished
+    refused = coord.load_plan(CASTLE, 1, PAPER)
+    assert not refused.accepted and 'until the world is cleared' in refused.reason
+    world = World(*CASTLE.shape, CASTLE.entries)  # a world node started afresh: empty
+    assert coord.load_plan(CASTLE, 1, PAPER).accepted

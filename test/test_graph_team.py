@@ -20,10 +20,10 @@ from termes_ros.fleet.coordinator import Coordinator, WorldRecord
 from termes_ros.fleet.driver import Pace, SimulatedDriver, local_world_link
 from termes_ros.fleet.graph_robot import Board, Count, WorldView
 from termes_ros.fleet.graph_run import Phase, Revision
-from termes_ros.fleet.observer import BLOCK_KINDS, BodyObserver, RuleObserver
+from termes_ros.fleet.observer import BodyObserver, RuleObserver
 from termes_ros.fleet.status import ClaimStatus, RobotMode
 from termes_ros.fleet.world import World
-from termes_ros.planning.dag import dag_predecessors
+from termes_ros.planning.dag import block_predecessors
 from termes_ros.planning.plan import plan_id
 from termes_ros.planning.planner import make_plan
 from termes_ros.planning.reschedule import schedule_rest
@@ -174,11 +174,10 @@ class Team:
         assert sorted(w.done_by) == list(range(len(self.plan.steps)))
         bodies = BodyObserver()
         rules = RuleObserver(DAG, len(self.plan.steps), [0] * len(self.plan.steps),
-                             dag_predecessors(self.plan), [s.cell for s in self.plan.steps])
+                             block_predecessors(self.plan))
+        rules.record_world_order(list(w.done_by))
         for m in w.motions:
             bodies.record(m)
-            if m.kind in BLOCK_KINDS and m.dst is not None:
-                rules.record_block_operation(m.dst, m.start)
         assert bodies.report().total == 0, bodies.report()
         assert rules.rule_violations() == []
 

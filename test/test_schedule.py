@@ -11,7 +11,7 @@ import pytest
 
 from termes_ros.planning.dag import (
     _first_clear, _free_robot, _HeightsAt, _Masks, _on_grid, _Timeline, CHUNK,
-    dag_predecessors, lower_bound)
+    block_predecessors, dag_predecessors, lower_bound)
 from termes_ros.cli import schedule as schedule_cli
 from termes_ros.cli.main import main
 from termes_ros.planning.errors import TermesInputError
@@ -410,6 +410,22 @@ def test_dag_predecessors_of_the_ramp_plan():
     # 1 writes the cell 0 reads; 2 reads what 1 wrote and writes what 0 wrote; 3 writes (0, 0),
     # which 2 read.
     assert dag_predecessors(RAMP) == [[], [0], [0, 1], [1, 2]]
+
+
+def test_block_predecessors_of_the_ramp_plan_leave_out_the_walkers():
+    # as above, without the steps that only walked over the cell: 0 for 1, 2 for 3
+    assert block_predecessors(RAMP) == [[], [], [0, 1], [1]]
+
+
+@pytest.mark.parametrize('robots', [3, 8])
+def test_dag_schedules_keep_every_block_predecessor_first(robots):
+    # what the observer checks live from the world's record holds offline by construction
+    plan = make_plan(load_structure('giza_pyramid'), tree='rays')
+    sched = make_schedule(plan, robots, 'dag')
+    op_time = {t.step: t.start + next(a.offset for a in actions(plan.steps[t.step])
+                                      if a.kind == BLOCK) for t in sched.timed}
+    pairs = [(p, s) for s, ps in enumerate(block_predecessors(plan)) for p in ps]
+    assert pairs and all(op_time[p] < op_time[s] for p, s in pairs)
 
 
 def test_dag_predecessors_capture_every_conflicting_pair():

@@ -21,6 +21,6 @@ uint32 blocks_taken_from_reservoir
 uint32 blocks_returned_to_reservoir
 uint32 blocks_held_by_retired
 # The world's record of the plan's steps whose block moved, and the robot that moved it
-# (parallel arrays, by step id): what the coordinator counts as done.
+# (parallel arrays, in the order the blocks moved): what the coordinator counts as done.
 uint32[] done_steps
 string[] done_by

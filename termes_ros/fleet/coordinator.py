@@ -69,6 +69,12 @@ class WorldRecord:
     busy: frozenset[str] = frozenset()
     actions: int = 0
 
+    @property
+    def in_use(self) -> bool:
+        """Whether the world has begun its plan: a step done, a block on the grid or a robot
+        busy (it then follows no other plan)."""
+        return bool(self.done_by or self.busy or any(map(any, self.heights or [])))
+
 
 @dataclass(frozen=True)
 class RevisionJob:
@@ -218,8 +224,10 @@ class Coordinator:
         """Adopt ``plan``, batched for ``robots`` robots, under ``rules``.
 
         The same plan again is accepted and changes nothing. A different plan while a build is
-        unfinished (in memory or in the journal) is refused unless ``reset``. Steps the journal
-        records as done for this plan are restored as done (a restarted coordinator resumes).
+        unfinished (in memory or in the journal) is refused unless ``reset``; so is one after a
+        finished build while the world still holds blocks or robots (the world builds a plan
+        only from an empty grid). Steps the journal records as done for this plan are restored
+        as done (a restarted coordinator resumes).
         """
         if rules not in RULES:
             return self._refuse_plan(f'unknown rules {rules!r} (use paper or dag)')
@@ -233,6 +241,10 @@ class Coordinator:
         if self._build is not None and not self.finished and not reset:
             return self._refuse_plan(f'build of plan {self._build.plan_id} is unfinished; '
                                      f'refusing plan {pid} (request a reset to switch)')
+        record = self._world_now() if self._build is not None else None
+        if record is not None and not reset and record.plan_id != pid and record.in_use:
+            return self._refuse_plan(f'the world is in use by plan {record.plan_id}; '
+                                     f'refusing plan {pid} until the world is cleared')
         done_ids: set[int] = set()
         claims: dict[int, str] = {}
         if self._journal is not None:
@@ -481,6 +493,10 @@ class Coordinator:
 
     # -- the world's record ---------------------------------------------------------------
 
+    def _world_now(self) -> Optional[WorldRecord]:
+        """The world's record now (None: no world source given, or it knows nothing yet)."""
+        return self._world() if self._world is not None else None
+
     def _world_verdict(self, robot_id: str, step_id: int, done: bool) -> Ack | bool:
         """Whether the world shows the step done (True / False), or an Ack refusing the report:
         a done report the world does not show (yet), or whose block another robot moved."""
@@ -510,7 +526,7 @@ class Coordinator:
         record. O(steps).
         """
         build = self._build
-        record = self._world() if self._world is not None and build is not None else None
+        record = self._world_now() if build is not None else None
         if record is None or record.plan_id != build.plan_id:
             return []
         done = {sid for sid in record.done_by if build.has_step(sid)}
@@ -561,7 +577,7 @@ class Coordinator:
     def strays(self) -> list[str]:
         """Robots the world shows on the grid (or carrying) that hold no lease: bodies left by
         robots that are gone, which the caller takes off the world before a revision is cut."""
-        record = self._world() if self._world is not None else None
+        record = self._world_now()
         if record is None or self._graph is None or self._graph.phase == Phase.RUNNING:
             return []
         now = self._clock()
@@ -580,7 +596,7 @@ class Coordinator:
         live = self.live_robots()
         if not graph.cut_due(live):
             return None
-        record = self._world() if self._world is not None else None
+        record = self._world_now()
         if (record is None or record.plan_id != build.plan_id or record.heights is None
                 or record.actions < graph.world_mark or record.busy):
             return None

@@ -1,24 +1,30 @@
-"""Independent checks of a team build: the rules (from the robots' reports) and the bodies
-(from the world's motions).
+"""Independent checks of a team build: the rules (from the robots' reports and the world's
+record) and the bodies (from the world's motions).
 
 :class:`RuleObserver` checks that the rules held, independently of the coordinator: it is fed
-(robot, step, start, end) from the robots' published states, the block operations the world
-performed (its motions), and the batches / dependencies from the planner's plan. Rules checked:
+(robot, step, start, end) from the robots' published states, the world's record of the steps
+whose block it moved, in the order it moved them, and the batches / dependencies from the
+planner's plan. Rules checked:
 
 - ``paper``: two steps whose executions overlap in time belong to the same batch;
-- ``dag``: each cell's block operations happened in the plan's order of the steps acting on it,
-  and every step's block operation came after those of its physical predecessors (the graph
-  execution lets steps overlap, but never reorders what a cell sees);
-- both: every step of the plan executed exactly once.
+- both: the world moved every step's block after those of the steps that last wrote a cell it
+  walks over or writes (``block_predecessors``: the graph execution lets steps overlap, but a
+  cell never sees a later step before the one that gives it its height; the paper batches keep
+  that order too); every step of the plan executed exactly once. A step that only walks over a
+  cell a later step writes may do its own block operation after that write (it has passed the
+  cell by then): such pairs are not checked, since the record holds block operations only.
 
-Sweep over executions sorted by start: O(n log n + overlapping pairs) for paper; for dag
-O(b log b + edges) for b block operations.
+The order comes from the world's own record (the latest world state holds all of it), not from
+its motion stream, so a motion a busy observer missed cannot hide or fake a violation.
+
+Sweep over executions sorted by start: O(n log n + overlapping pairs) for paper; the order
+check is O(steps + edges).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional, Sequence
+from typing import Sequence
 
 from termes_ros.fleet.world import Motion, RETIRE
 from termes_ros.planning.plan import Cell
@@ -44,23 +50,21 @@ class RuleObserver:
     """Collects executions and lists the rule violations among them."""
 
     def __init__(self, rules: str, steps_total: int, batch_of: Sequence[int],
-                 predecessors: Optional[Sequence[Sequence[int]]] = None,
-                 step_cells: Sequence[Cell] = ()) -> None:
+                 predecessors: Sequence[Sequence[int]]) -> None:
         if rules not in (PAPER, DAG):
             raise ValueError(f'unknown rules {rules!r}')
         self.rules = rules
         self.steps_total = steps_total
         self._batch_of = list(batch_of)
         self._preds = predecessors
-        self._step_cells = list(step_cells)
         self._seen: set[tuple[str, int, float]] = set()
         self.executions: list[Execution] = []
-        self._block_ops: dict[Cell, list[float]] = {}
+        self._world_order: list[int] = []
 
-    def record_block_operation(self, cell: Cell, time: float) -> None:
-        """The world performed a block operation (a pick-up or drop on the grid) on ``cell`` at
-        ``time``."""
-        self._block_ops.setdefault(tuple(cell), []).append(time)
+    def record_world_order(self, done_steps: Sequence[int]) -> None:
+        """The world's record: the steps whose block it moved, in the order it moved them
+        (replaces the record given before; the latest holds every earlier one)."""
+        self._world_order = list(done_steps)
 
     def record(self, execution: Execution) -> None:
         """Add an execution (the same one seen again, e.g. a re-sent state, counts once)."""
@@ -86,10 +90,10 @@ class RuleObserver:
         return out
 
     def rule_violations(self) -> list[str]:
-        """Pairs of executions that break the rules in force."""
-        if self.rules == PAPER:
-            return self._paper_violations()
-        return self._dag_violations()
+        """Pairs of executions that break the rules in force, and steps the world did before a
+        predecessor."""
+        out = self._paper_violations() if self.rules == PAPER else []
+        return out + self._order_violations()
 
     def _paper_violations(self) -> list[str]:
         out = []
@@ -103,24 +107,17 @@ class RuleObserver:
             active.append(e)
         return out
 
-    def _dag_violations(self) -> list[str]:
-        """Block operations matched to steps cell by cell, in time and plan order; then every
-        predecessor's operation must come first."""
+    def _order_violations(self) -> list[str]:
+        """Every step in the world's order after each of its block predecessors."""
+        done: set[int] = set()
         out = []
-        steps_on: dict[Cell, list[int]] = {}
-        for sid, cell in enumerate(self._step_cells):
-            steps_on.setdefault(tuple(cell), []).append(sid)
-        when: dict[int, float] = {}
-        for cell, times in self._block_ops.items():
-            sids = steps_on.get(cell, [])
-            if len(times) > len(sids):
-                out.append(f'cell {list(cell)} saw {len(times)} block operations, the plan '
-                           f'has {len(sids)}')
-            when.update(zip(sids, sorted(times)))
-        for sid, at in when.items():
-            for p in self._preds[sid]:
-                if p not in when or when[p] >= at:
-                    out.append(f'step {sid} moved its block before its predecessor {p} did')
+        for sid in self._world_order:
+            if not 0 <= sid < self.steps_total:
+                out.append(f'the world moved a block for step {sid}, which is not in the plan')
+                continue
+            out += [f'step {sid} moved its block before its predecessor {p} did'
+                    for p in self._preds[sid] if p not in done]
+            done.add(sid)
         return out
 
 

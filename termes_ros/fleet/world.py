@@ -23,8 +23,9 @@ O(robots).
 The world is the ground truth of the build: once it holds a plan (:meth:`World.adopt_plan`),
 a pick-up or drop on the grid must name its plan step, must be that step's operation on that
 step's cell, and is refused for a step already done; the world records which robot moved the
-block of which step (``done_by``), which is what the coordinator counts as done. A world can be
-saved and restored whole (:meth:`World.snapshot`, :meth:`World.from_snapshot`).
+block of which step (``done_by``, in the order the blocks moved), which is what the coordinator
+counts as done. A world can be saved and restored whole (:meth:`World.snapshot`,
+:meth:`World.from_snapshot`).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from typing import Any, Callable, Iterable, Optional, Sequence
 
 import numpy as np
 
+from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import ADD, Cell, REMOVE, Step
 from termes_ros.planning.simulate import (action_error, apply_action, execute_step, GROUND,
                                           move_error)
@@ -108,6 +110,7 @@ class World:
         self.held_by_retired = 0
         self.plan_id = ''
         self.done_by: dict[int, str] = {}
+        """Step id -> the robot that moved its block, in the order the blocks moved."""
         self._steps: dict[int, Step] = {}
 
     def robot(self, robot_id: str) -> RobotBody:
@@ -348,12 +351,21 @@ class World:
                              self.taken_from_reservoir, self.returned_to_reservoir,
                              self.held_by_retired],
                 'last_refusal': self.last_refusal, 'plan_id': self.plan_id,
-                'done_by': {str(k): v for k, v in self.done_by.items()},
+                'done_by': [[sid, rid] for sid, rid in self.done_by.items()],
                 'collisions': self.collisions, 'collisions_refused': self.collisions_refused}
 
     @classmethod
     def from_snapshot(cls, data: dict[str, Any], steps: Sequence[Step]) -> World:
-        """The world :meth:`snapshot` saved, holding ``steps`` of its plan again."""
+        """The world :meth:`snapshot` saved, holding ``steps`` of its plan again; a
+        :class:`TermesInputError` when ``data`` is not such a snapshot."""
+        try:
+            return cls._restored(data, steps)
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise TermesInputError(f'not a world snapshot of this version '
+                                   f'({type(exc).__name__}: {exc})') from None
+
+    @classmethod
+    def _restored(cls, data: dict[str, Any], steps: Sequence[Step]) -> World:
         heights = data['heights']
         world = cls(len(heights), len(heights[0]), [tuple(c) for c in data['entries']],
                     collisions=data.get('collisions', True))
@@ -366,7 +378,9 @@ class World:
          world.held_by_retired) = data['counters']
         world.last_refusal = data['last_refusal']
         world.adopt_plan(data['plan_id'], steps)
-        world.done_by = {int(k): v for k, v in data['done_by'].items()}
+        if not isinstance(data['done_by'], list):
+            raise TypeError('done_by must list [step, robot] pairs in the order done')
+        world.done_by = {int(sid): str(rid) for sid, rid in data['done_by']}
         return world
 
 

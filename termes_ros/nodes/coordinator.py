@@ -221,8 +221,7 @@ class CoordinatorNode(Node):
         if world is None and not self._no_world_state():
             return
         held = self._held_plans.get(world.plan_id) if world is not None else None
-        if held is None and world is not None and world.plan_id and (
-                world.done_by or world.busy or any(map(any, world.heights or []))):
+        if held is None and world is not None and world.plan_id and world.in_use:
             if self._awaited_plan != world.plan_id:
                 self._awaited_plan = world.plan_id
                 self.get_logger().warn(f'waiting for plan {world.plan_id}, which the world '

@@ -4,9 +4,10 @@ Used by ``termes team`` and the end-to-end tests. It checks the bodies with
 :class:`~termes_ros.fleet.observer.BodyObserver` from the world's motion stream alone, and the
 rules with
 :class:`~termes_ros.fleet.observer.RuleObserver` from the robots' own published states (each
-RobotState names the robot's last finished step with its start and end times), against the
-batches the coordinator publishes (the cut it enforces, re-cut for the live fleet) and the
-plan's dependencies; it asks the coordinator nothing. Progress is kept
+RobotState names the robot's last finished step with its start and end times) and the world's
+record of the order its blocks moved in (the latest WorldState), against the batches the
+coordinator publishes (the cut it enforces, re-cut for the live fleet) and the plan's
+dependencies; it asks the coordinator nothing. Progress is kept
 as the coordinator's ROS-free :class:`~termes_ros.fleet.coordinator.Progress`.
 """
 
@@ -19,11 +20,11 @@ from termes_msgs.msg import (BatchPlan, Plan as PlanMsg, PlanProgress, RobotMoti
                              WorldState)
 
 from termes_ros.fleet.coordinator import Progress
-from termes_ros.fleet.observer import BLOCK_KINDS, BodyObserver, Execution, RuleObserver
+from termes_ros.fleet.observer import BodyObserver, Execution, RuleObserver
 from termes_ros.nodes import common
 from termes_ros.nodes.convert import (batches_of, matrix_of, motion_of, plan_of, progress_of,
                                       rules_of, seconds_of, step_id_of)
-from termes_ros.planning.dag import dag_predecessors
+from termes_ros.planning.dag import block_predecessors
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.plan import Plan
 
@@ -143,10 +144,9 @@ class TeamObserver(Node):
         n = len(self.plan.steps)
         observer = RuleObserver(self.rules, n,
                                 [self._batch_of.get(i, -1) for i in range(n)],
-                                dag_predecessors(self.plan), [s.cell for s in self.plan.steps])
+                                block_predecessors(self.plan))
         for e in self._executions:
             observer.record(e)
-        for m in self.bodies.motions:
-            if m.kind in BLOCK_KINDS and m.dst is not None:
-                observer.record_block_operation(m.dst, m.start)
+        if self.world is not None and self.world.plan_id == self.plan_msg.plan_id:
+            observer.record_world_order(self.world.done_steps)
         return observer

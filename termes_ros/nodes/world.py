@@ -201,7 +201,10 @@ class WorldNode(Node):
         if data is None or state is None:
             return
         plan = plan_from_dict(data)
-        world = World.from_snapshot(state, plan.steps)
+        try:
+            world = World.from_snapshot(state, plan.steps)
+        except TermesInputError as exc:
+            raise TermesInputError(f'world journal {self._journal_path}: {exc}') from None
         world.clock = self._seconds
         self._hold(plan, state['plan_id'], world)
         self._plans[self._plan_id] = plan
@@ -351,8 +354,7 @@ class WorldNode(Node):
                          blocks_taken_from_reservoir=w.taken_from_reservoir,
                          blocks_returned_to_reservoir=w.returned_to_reservoir,
                          blocks_held_by_retired=w.held_by_retired,
-                         done_steps=sorted(w.done_by),
-                         done_by=[w.done_by[k] for k in sorted(w.done_by)])
+                         done_steps=list(w.done_by), done_by=list(w.done_by.values()))
         msg.header.stamp = stamp
         self._state_pub.publish(msg)
 

@@ -50,23 +50,31 @@ from termes_ros.planning.timing import (
 
 
 def dag_predecessors(plan: Plan) -> list[list[int]]:
-    """For every step, the earlier steps it must wait for (sorted ids). O(total path length)."""
-    last_writer: dict = {}
+    """For every step, the earlier steps it must wait for (sorted ids): its
+    :func:`block_predecessors` and the steps that walked over its target since that cell was
+    last written. O(total path length)."""
     readers: dict = {}
     preds: list[list[int]] = []
-    for i, step in enumerate(plan.steps):
-        mine = set()
+    for i, (step, writers) in enumerate(zip(plan.steps, block_predecessors(plan))):
         for cell in step.path:
-            if cell in last_writer:
-                mine.add(last_writer[cell])
             readers.setdefault(cell, []).append(i)
-        cell = step.cell
-        if cell in last_writer:
-            mine.add(last_writer[cell])
-        mine.update(readers.pop(cell, ()))
-        last_writer[cell] = i
+        mine = set(writers).union(readers.pop(step.cell, ()))
         mine.discard(i)
         preds.append(sorted(mine))
+    return preds
+
+
+def block_predecessors(plan: Plan) -> list[list[int]]:
+    """For every step, the earlier steps whose block operation must come before its own (sorted
+    ids): the last step to write each cell of its path and its target. Its other predecessors
+    (:func:`dag_predecessors`) only walk over the cell it writes, and need only have passed it
+    by then; their own block operation may come later. O(total path length)."""
+    last_writer: dict = {}
+    preds: list[list[int]] = []
+    for i, step in enumerate(plan.steps):
+        preds.append(sorted({last_writer[c] for c in (*step.path, step.cell)
+                             if c in last_writer}))
+        last_writer[step.cell] = i
     return preds
 
 
