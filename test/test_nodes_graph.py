@@ -91,7 +91,8 @@ def test_the_world_service_refuses_a_collision_and_publishes_motions(graph):
     client, call = _caller(context, executor)
     observer = TeamObserver([], context=context)
     executor.add_node(observer)
-    _wait(lambda: observer.world is not None and observer.world.collisions_modelled)
+    _wait(lambda: observer.plan is not None and observer.world is not None
+          and observer.world.collisions_modelled)
     entry = observer.plan.entries[0]
     move = WorldAction.Request.ACTION_MOVE
     first = call(WorldAction, common.WORLD_ACTION_SERVICE, robot_id='r1', request_id=1,
