@@ -23,7 +23,9 @@ from typing import Callable, Sequence
 import pytest
 
 from node_launcher import NodeLauncher
-from termes_ros.cli.processes import node_command, STOP_GRACE_SECONDS
+from termes_ros.cli.processes import (node_command, STOP_GRACE_SECONDS, stop_processes,
+                                      wait_until_catching_sigterm)
+from termes_ros.nodes.signals import STACK_SIGNAL
 
 SIGNALS = [pytest.param(signal.SIGINT, id='SIGINT'), pytest.param(signal.SIGTERM, id='SIGTERM')]
 NODE_KINDS = ('planner', 'coordinator', 'world', 'agent')
@@ -34,14 +36,6 @@ it plans), depending on the machine's load. Before that first line Python's own 
 applies (docs/nodes.md)."""
 EXIT_SECONDS = 15.0
 WORDS_OF_A_CRASH = ('Traceback', 'RCLError', 'failed to initialize wait set')
-
-
-def _catches(status: Path, number: int) -> bool:
-    """Whether the process of ``status`` (/proc/PID/status) has a handler for ``number``."""
-    for line in status.read_text().splitlines():
-        if line.startswith('SigCgt:'):
-            return bool(int(line.split()[1], 16) >> (number - 1) & 1)
-    return False
 
 
 class Nodes:
@@ -76,13 +70,10 @@ class Nodes:
         self.procs[label].send_signal(number)
 
     def wait_until_catching_sigterm(self, label: str, seconds: float = 10.0) -> None:
-        """Wait until ``label`` catches SIGTERM (the SigCgt mask of /proc/PID/status), which
-        Python does not by itself: the node package's own handlers are in place."""
-        status = Path(f'/proc/{self.procs[label].pid}/status')
-        deadline = time.monotonic() + seconds
-        while not _catches(status, signal.SIGTERM):
-            assert time.monotonic() < deadline, f'{label} never caught SIGTERM'
-            time.sleep(0.005)
+        """Wait until ``label`` catches SIGTERM: the node package's own handlers are in
+        place."""
+        assert wait_until_catching_sigterm(self.procs[label], seconds), (
+            f'{label} never caught SIGTERM')
 
     def assert_clean_exit(self, labels: Sequence[str]) -> None:
         """Each of ``labels`` exits with code 0, its log free of tracebacks and rclpy errors."""
@@ -132,6 +123,32 @@ def test_agents_waiting_for_a_coordinator_that_does_not_exist_stop_cleanly(
     nodes.assert_clean_exit(agents)
     nodes.signal('world', number)
     nodes.assert_clean_exit(['world'])
+
+
+def test_a_node_stopped_by_termes_as_it_starts_exits_cleanly(ros_env, tmp_path):
+    # what ``termes`` does to a node it has just started (a chaos run restarted the planner
+    # as the build finished: SIGINT in its interpreter's start-up was a traceback)
+    for attempt in range(3):
+        log = tmp_path / f'world{attempt}.log'
+        with open(log, 'w') as out:
+            proc = subprocess.Popen(node_command('world'), env=ros_env, stdout=out,
+                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        stop_processes([proc])
+        text = log.read_text()
+        assert proc.returncode == 0, text
+        for word in WORDS_OF_A_CRASH + ('Fatal Python error',):
+            assert word not in text, text
+
+
+def test_sigusr1_writes_the_stacks_of_a_waiting_agent_which_then_stops_cleanly(ros_env, tmp_path):
+    nodes = Nodes(ros_env, tmp_path)
+    nodes.start('robot1', 'agent', ns='robot1')
+    nodes.wait_for_log('robot1', 'waiting for the service /termes/coordinator/register')
+    nodes.signal('robot1', STACK_SIGNAL)
+    nodes.wait_for_log('robot1', 'in _wait_for_service')  # the worker thread, where it waits
+    assert 'most recent call first' in nodes.logs['robot1'].read_text()
+    nodes.signal('robot1', signal.SIGINT)
+    nodes.assert_clean_exit(['robot1'])
 
 
 @pytest.mark.parametrize('number', SIGNALS)

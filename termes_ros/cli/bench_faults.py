@@ -29,7 +29,8 @@ import sys
 import tempfile
 
 from termes_ros.cli.chaos import ChaosRun, plan_faults, RunReport
-from termes_ros.cli.options import add_place_arguments, add_team_tree_argument
+from termes_ros.cli.options import (add_place_arguments, add_team_tree_argument,
+                                    add_transport_argument)
 from termes_ros.cli.private_disk import private_mounts, SmallDisk
 from termes_ros.cli.team_run import run_team, TeamOptions
 from termes_ros.planning.errors import TermesInputError
@@ -147,7 +148,8 @@ def _run(args: argparse.Namespace) -> int:
                 opts = TeamOptions(args.structure, robots, rules, tree=args.tree,
                                    domain_id=args.domain_id, move_seconds=args.move_seconds,
                                    pickup_seconds=args.move_seconds,
-                                   drop_seconds=args.move_seconds, timeout=args.timeout)
+                                   drop_seconds=args.move_seconds, timeout=args.timeout,
+                                   shared_memory=args.shared_memory)
                 soaks.append(soak(opts, args.runs, args.kills, args.lease, args.seed,
                                   not why_not, base_dir))
     finally:
@@ -180,5 +182,6 @@ def register(benches: argparse._SubParsersAction) -> None:
     parser.add_argument('--max-ratio', type=float, default=3.0,
                         help='slowest run allowed, in fault-free times (default: 3)')
     add_place_arguments(parser, 50, 300.0, 'the logs and the journals')
+    add_transport_argument(parser)
     add_team_tree_argument(parser)
     parser.set_defaults(func=_run)

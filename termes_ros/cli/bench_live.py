@@ -69,7 +69,8 @@ def _run(args: argparse.Namespace) -> int:
                                pause_seconds=delays.pause_units * args.unit,
                                timeout=args.timeout,
                                log_dir=(f'{args.log_dir}/{k}-{profile}' if args.log_dir
-                                        else None))
+                                        else None),
+                               shared_memory=args.shared_memory)
             s = run_team(opts)
             live = s.build_seconds / args.unit
             ratio = live / offline if offline else 1.0

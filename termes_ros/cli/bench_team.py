@@ -49,7 +49,8 @@ def _run(args: argparse.Namespace) -> int:
             offline = make_schedule(plan, k, PAPER)
             summary = run_team(TeamOptions(structure, k, args.rules, tree, args.seed,
                                            args.search_flips, args.domain_id,
-                                           timeout=args.timeout, log_dir=args.log_dir))
+                                           timeout=args.timeout, log_dir=args.log_dir,
+                                           shared_memory=args.shared_memory))
             ratio = summary.steps_executed / len(offline.timed) if offline.timed else 1.0
             ok = 'yes' if summary.ok else 'NO'
             batches = len(offline.batches)
@@ -60,7 +61,9 @@ def _run(args: argparse.Namespace) -> int:
                 clean = False
                 print(f'       not clean: {summary.error or summary.count_problems[:2]}'
                       f' refused={summary.refused_actions} '
-                      f'violations={summary.rule_violations[:2]} '
+                      f'violations={len(summary.rule_violations)} '
+                      f'{summary.rule_violations[:2]} '
+                      f'collisions seen={len(summary.collisions_seen)} '
                       f'motions missed by the observer={summary.motions_missed} '
                       f'heights equal the target={summary.heights_match_target}')
     return 0 if clean else 1

@@ -200,14 +200,14 @@ class ChaosRun:
         self._tears = 0
         self._disk_stopped: set[str] = set()
         self._main_plan = ''
-        """The plan the coordinator builds first: the team's planner's (once that build is
-        finished, a coordinator may take up a plan a second planner still publishes)."""
+        """The plan the coordinator builds first: the team's planner's, which the run is
+        judged by (progress of any other plan is not this run's build)."""
         self._progress = None
         """The latest progress of the main plan."""
 
     def run(self) -> RunReport:
         """Build once under the faults and account for it."""
-        env = ros_environment(self.opts.domain_id)
+        env = ros_environment(self.opts.domain_id, self.opts.shared_memory)
         joiners = sum(f.what == JOIN_AGENT for f in self.faults)
         commands = chaos_commands(self.opts, joiners, self.journal_dir, self.lease)
         robots = [n for n in commands if n.startswith('robot')]
@@ -262,7 +262,9 @@ class ChaosRun:
             if finished and not waiting and not self._timeline and not self._expected:
                 return ''
             if now - start > self.opts.timeout:
-                return f'timed out after {self.opts.timeout:.0f} s'
+                self.team.dump_stacks()
+                return (f'timed out after {self.opts.timeout:.0f} s (the live processes wrote '
+                        f'their stacks to their logs)')
 
     def _later(self, seconds: float, what: str, target: str) -> None:
         self._timeline.append((time.monotonic() + seconds, Fault(0.0, 0.0, what, target)))

@@ -114,6 +114,9 @@ class DelayedLink:
         for ns in self.names.values():
             _ip('netns', 'add', ns)
             self._made.append(ns)
+            for scope in ('all', 'default'):  # IPv4 only: no neighbour discovery on the link
+                _ip('netns', 'exec', ns, 'sysctl', '-qw',
+                    f'net.ipv6.conf.{scope}.disable_ipv6=1')
             _ip('-n', ns, 'link', 'set', 'lo', 'up')
         self._relay = subprocess.Popen(
             [sys.executable, '-m', 'termes_ros.cli.relay', self.names['central'],

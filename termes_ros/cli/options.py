@@ -173,12 +173,21 @@ def env_domain(fallback: int) -> int:
 def add_run_arguments(parser: argparse.ArgumentParser, domain_id: int = TeamOptions.domain_id,
                       timeout: float = TeamOptions.timeout,
                       logs: str = "the processes' logs") -> None:
-    """``--rules --domain-id --timeout --log-dir``: how any team run (``termes team``,
-    ``bench team``) is held, with the defaults given."""
+    """``--rules --domain-id --timeout --log-dir --no-shared-memory``: how any team run
+    (``termes team``, ``bench team``) is held, with the defaults given."""
     add_rules_argument(parser, "paper: the paper's model, robots pass through each other; dag: "
                                'robots have bodies and run the collision-free schedule as an '
                                'action dependency graph', TeamOptions.rules)
     add_place_arguments(parser, domain_id, timeout, logs)
+    add_transport_argument(parser)
+
+
+def add_transport_argument(parser: argparse.ArgumentParser) -> None:
+    """``--no-shared-memory``: the team's DDS traffic over UDP on 127.0.0.1 only."""
+    parser.add_argument('--no-shared-memory', dest='shared_memory', action='store_false',
+                        help='DDS over UDP on 127.0.0.1 only, no shared memory (discovery '
+                        'range SYSTEM_DEFAULT with config/fastdds_udp_localhost.xml; '
+                        'docs/security.md)')
 
 
 def add_place_arguments(parser: argparse.ArgumentParser, domain_id: int, timeout: float,

@@ -16,18 +16,36 @@ import sys
 import time
 from typing import Any, Callable, Iterator, Optional, Sequence
 
+from termes_ros.nodes.signals import STACK_SIGNAL
+from termes_ros.package_files import LOOPBACK_PROFILE
 from termes_ros.planning.errors import TermesInputError
 
 STOP_GRACE_SECONDS = 5.0
 """How long stopped children get to exit after SIGINT before they are killed."""
+START_GRACE_SECONDS = 3.0
+"""How long a child still starting may take to set up its signal handling before it is
+stopped anyway (a process that never does, like the rogue, waits that long once)."""
+PROFILE_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+"""The environment variable that names Fast DDS's default XML profile file."""
+STACK_DUMP_SECONDS = 1.0
+"""How long :meth:`TeamProcesses.dump_stacks` gives the processes to write their stacks."""
 
 
-def ros_environment(domain_id: int) -> dict[str, str]:
-    """This process's environment made localhost-only on ``domain_id``."""
+def ros_environment(domain_id: int, shared_memory: bool = True) -> dict[str, str]:
+    """This process's environment made localhost-only on ``domain_id``: discovery range
+    LOCALHOST (rmw_fastrtps then talks over shared memory and loopback UDP), or without
+    ``shared_memory`` the range SYSTEM_DEFAULT with the Fast DDS profile that binds UDP to
+    127.0.0.1 and nothing else (:data:`~termes_ros.package_files.LOOPBACK_PROFILE`)."""
     if not 0 <= domain_id <= 232:
         raise TermesInputError(f'ROS domain id must be in 0..232, got {domain_id}')
     env = dict(os.environ)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    if shared_memory:
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    else:
+        if not LOOPBACK_PROFILE.is_file():
+            raise TermesInputError(f'the loopback DDS profile {LOOPBACK_PROFILE} is missing')
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SYSTEM_DEFAULT'
+        env[PROFILE_VARIABLE] = str(LOOPBACK_PROFILE)
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['PYTHONUNBUFFERED'] = '1'
     return env
@@ -48,10 +66,42 @@ def node_command(name: str, *params: str, ns: str = '',
     return cmd
 
 
+def catches_sigterm(pid: int) -> bool:
+    """Whether process ``pid`` has a handler for SIGTERM (the SigCgt mask of
+    /proc/PID/status), which Python does not install by itself: a node process has it once its
+    package's signal handling is in place (:mod:`termes_ros.nodes.signals`). False for a
+    process that is gone."""
+    try:
+        status = Path(f'/proc/{pid}/status').read_text()
+    except OSError:
+        return False
+    for line in status.splitlines():
+        if line.startswith('SigCgt:'):
+            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    return False
+
+
+def wait_until_catching_sigterm(proc: subprocess.Popen, seconds: float) -> bool:
+    """Wait up to ``seconds`` until ``proc`` catches SIGTERM (:func:`catches_sigterm`) or
+    ends; whether it catches it."""
+    deadline = time.monotonic() + seconds
+    while proc.poll() is None:
+        if catches_sigterm(proc.pid):
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.01)
+    return False
+
+
 def stop_processes(procs: Sequence[subprocess.Popen]) -> None:
-    """SIGINT every child (the nodes' shutdown idiom), then kill what is left after 5 s."""
+    """SIGINT every child (the nodes' shutdown idiom), then kill what is left after 5 s. A
+    child still starting gets up to :data:`START_GRACE_SECONDS` to set up its signal handling
+    first: Python's own, before it, turns SIGINT into a KeyboardInterrupt traceback of the
+    interpreter's start-up ("Fatal Python error: init_import_site")."""
     for p in procs:
         if p.poll() is None:
+            wait_until_catching_sigterm(p, START_GRACE_SECONDS)
             p.send_signal(signal.SIGINT)
     deadline = time.monotonic() + STOP_GRACE_SECONDS
     for p in procs:
@@ -105,6 +155,15 @@ class TeamProcesses:
     def signal(self, name: str, number: int) -> None:
         """Send signal ``number`` to ``name`` (SIGSTOP, SIGCONT: a frozen process)."""
         self.procs[name].send_signal(number)
+
+    def dump_stacks(self) -> None:
+        """Have every live process write its threads' stacks to its log (SIGUSR1, see
+        :mod:`termes_ros.nodes.signals`) and give them a second to do it: what a run that
+        timed out leaves to read."""
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(STACK_SIGNAL)
+        time.sleep(STACK_DUMP_SECONDS)
 
     def exit_code(self, name: str) -> Optional[int]:
         """``name``'s exit code once it ended by itself (None: running, or never started)."""
@@ -168,7 +227,8 @@ def observed_team(robot_ids: Sequence[str], env: dict[str, str]
     caller spins with :func:`spin_once`, which raises KeyboardInterrupt between two spins, so a
     signal interrupts the caller, which stops its nodes, and never lands inside rclpy nor shuts
     the observer's context down under a spin."""
-    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID')})
+    os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_DOMAIN_ID',
+                                           PROFILE_VARIABLE) if k in env})
     from termes_ros.nodes import signals
     previous = {number: signal.getsignal(number) for number in signals.STOP_SIGNALS}
     signals.record_signals()

@@ -80,7 +80,8 @@ def format_summary(s: TeamSummary, png: Optional[str]) -> str:
 def _run(args: argparse.Namespace) -> int:
     opts = TeamOptions(args.structure, args.robots, args.rules, args.tree, args.seed,
                        args.search_flips, args.domain_id, args.move_seconds,
-                       args.pickup_seconds, args.drop_seconds, args.timeout, args.log_dir)
+                       args.pickup_seconds, args.drop_seconds, args.timeout, args.log_dir,
+                       shared_memory=args.shared_memory)
     summary = run_team(opts, build_progress() if not args.quiet else (lambda p: None))
     png = None
     if summary.final_heights and args.png != '':

@@ -50,6 +50,8 @@ class TeamOptions:
     speed_factors: tuple[float, ...] = ()
     pause_probability: float = 0.0
     pause_seconds: float = 0.0
+    shared_memory: bool = True
+    """False: DDS over loopback UDP only (:func:`~termes_ros.cli.processes.ros_environment`)."""
 
 
 @dataclass
@@ -79,8 +81,9 @@ class TeamSummary:
     heights_match_target: bool = False
     executed_order: list[int] = field(default_factory=list)
     motions_missed: int = 0
-    """Accepted world actions whose motion the observer never got: the rule and body checks
-    read that stream, so with motions missed their findings may be the observer's own."""
+    """Accepted world actions whose motion the observer never got: the body check reads that
+    stream, so with motions missed its findings may be the observer's own (the rule check
+    reads the world's record of the order instead)."""
     final_heights: list[list[int]] = field(default_factory=list)
     error: str = ''
 
@@ -129,7 +132,7 @@ def run_team(opts: TeamOptions, on_progress: Callable[[object], None] = lambda p
     if opts.robots < 1:
         raise TermesInputError(f'robot count must be at least 1, got {opts.robots}')
     opts = replace(opts, tree=tree_for_team(opts.tree, opts.robots))
-    env = ros_environment(opts.domain_id)
+    env = ros_environment(opts.domain_id, opts.shared_memory)
     robot_ids = [f'robot{i}' for i in range(1, opts.robots + 1)]
     with observed_team(robot_ids, env) as (observer, executor):
         log_dir = Path(opts.log_dir or tempfile.mkdtemp(prefix='termes-team-'))
@@ -165,7 +168,9 @@ def _watch(opts: TeamOptions, observer, executor, team: TeamProcesses, start: fl
             tail = team.log_tail(name, 3)
             return f'{name} exited with code {code}: ' + ' | '.join(tail)
         if time.monotonic() - start > opts.timeout:
-            return f'timed out after {opts.timeout:.0f} s (logs in {log_dir})'
+            team.dump_stacks()
+            return (f'timed out after {opts.timeout:.0f} s (logs in {log_dir}, with the stacks '
+                    f'of the live processes)')
 
 
 def build_settled(observer) -> bool:

@@ -1,4 +1,5 @@
-"""How a node process treats SIGINT and SIGTERM: both stop it cleanly, exit code 0.
+"""How a node process treats SIGINT and SIGTERM: both stop it cleanly, exit code 0; and
+SIGUSR1, which writes every thread's stack to stderr.
 
 From the moment the package is imported by a process that starts a node (``python -m
 termes_ros.nodes.NAME`` or the console script ``NAME``) until :func:`interrupt_on_signals`,
@@ -15,6 +16,7 @@ raises inside rclpy (an exception raised while rclpy converts a message comes ou
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import pkgutil
 import signal
@@ -23,6 +25,8 @@ from types import FrameType
 from typing import Optional, Sequence
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+STACK_SIGNAL = signal.SIGUSR1
+"""Writes every thread's Python stack to stderr (a node's log): how a hung process is read."""
 
 
 def starts_a_node(program: str, package_path: Sequence[str]) -> bool:
@@ -90,6 +94,9 @@ def ignore_signals() -> None:
 
 def install_for(package_path: Sequence[str]) -> None:
     """:func:`exit_on_signals` if this process starts a node of the package at
-    ``package_path``; nothing for any other importer (the ``termes`` CLI, tests)."""
+    ``package_path`` (nothing for any other importer: the ``termes`` CLI, tests); in every
+    importer, :data:`STACK_SIGNAL` dumps the stacks (C-level, so even a thread blocked inside
+    rclpy is shown where it called in)."""
+    faulthandler.register(STACK_SIGNAL, all_threads=True)
     if sys.argv and starts_a_node(sys.argv[0], package_path):
         exit_on_signals()

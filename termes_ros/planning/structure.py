@@ -35,6 +35,7 @@ from typing import Any, Callable
 import numpy as np
 import yaml
 
+from termes_ros.package_files import CONFIG_DIR
 from termes_ros.planning.errors import TermesInputError
 from termes_ros.planning.files import read_bytes, read_text
 from termes_ros.planning.site import SiteSpec, site_spec_from_dict
@@ -53,11 +54,7 @@ MAX_GRID_SIDE = MAX_SIDE + 2 * MAX_PAD
 Document = tuple[np.ndarray, SiteSpec | None]
 """A structure file's heights and its site constraints (None: none given)."""
 
-_HERE = Path(__file__).resolve()
-_LIBRARY_DIRS = [_HERE.parents[2] / 'config' / 'structures']  # the source tree
-if len(_HERE.parents) > 5:  # installed: <prefix>/lib/pythonX.Y/site-packages/termes_ros/planning
-    _LIBRARY_DIRS.append(_HERE.parents[5] / 'share' / 'termes_ros' / 'config' / 'structures')
-STRUCTURES_DIR = next((d for d in _LIBRARY_DIRS if d.is_dir()), _LIBRARY_DIRS[0])
+STRUCTURES_DIR = CONFIG_DIR / 'structures'
 """Where the built-in structures live, one ``<name>.txt`` file each: the source tree's
 ``config/structures``, else the installed ``<prefix>/share/termes_ros/config/structures``."""
 STANDARD_STRUCTURES = ('castle', 'four_towers', 'stepped_pyramid', 'cube', 'cross', 'column')
