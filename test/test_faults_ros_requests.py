@@ -18,6 +18,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from termes_msgs.msg import Plan as PlanMsg, PlanProgress
 from termes_msgs.srv import (ClaimStep, ExecuteStep, RegisterRobot, ReportStep, ResetBuild,
                              WorldAction)
@@ -162,6 +163,43 @@ def test_a_repeated_world_request_is_answered_again_not_performed_again(graph) -
     fresh = op.call(WorldAction, **dict(move, request_id=8))
     assert not fresh.accepted and world.world.accepted == actions
     planner.destroy_node()
+
+
+def test_a_coordinator_that_took_a_plan_the_world_does_not_build_follows_the_world(
+        ros_env, tmp_path) -> None:
+    """A journal-less coordinator heard no world within its wait and took a second planner's
+    plan; the world then comes back from its journal in use by the first planner's plan,
+    which the coordinator had refused: it drops its build, of which nothing was done, for the
+    world's (they deadlocked: paper-5 run 13 of the soak in docs/faults.md)."""
+    journal = Parameter('journal', value=str(tmp_path / 'world.sqlite'))
+    (world, op), stop = _spinning(lambda c: WorldNode(context=c, parameter_overrides=[journal]),
+                                  Operator)
+    planner, stop_planner = _spinning(lambda c: publish(c, message(PLAN)))
+    wait_for(lambda: world.world is not None and world._plan_id == plan_id(PLAN))
+    entry = PLAN.steps[0].path[0]
+    assert op.call(WorldAction, robot_id='r1', request_id=1,
+                   action=WorldAction.Request.ACTION_MOVE, cell=cell_msg(entry)).accepted
+    stop()
+    stop_planner()
+    stops = []
+    try:
+        _, stop_other = _spinning(lambda c: publish(c, message(OTHER)))
+        stops.append(stop_other)
+        (coordinator,), stop_coordinator = _spinning(lambda c: CoordinatorNode(context=c))
+        stops.append(stop_coordinator)
+        wait_for(lambda: coordinator.coordinator.plan_id == plan_id(OTHER))  # no world heard
+        _, stop_planner = _spinning(lambda c: publish(c, message(PLAN)))
+        stops.append(stop_planner)
+        time.sleep(1.0)
+        assert coordinator.coordinator.plan_id == plan_id(OTHER)  # refused: not yet the world's
+        (again,), stop_again = _spinning(
+            lambda c: WorldNode(context=c, parameter_overrides=[journal]))
+        stops.append(stop_again)
+        wait_for(lambda: coordinator.coordinator.plan_id == plan_id(PLAN))
+        assert again._plan_id == plan_id(PLAN)
+    finally:
+        for stop_one in reversed(stops):
+            stop_one()
 
 
 def _spinning(*make_nodes):

@@ -257,3 +257,32 @@ def test_after_a_finished_build_another_plan_waits_for_a_cleared_world():
     assert not refused.accepted and 'until the world is cleared' in refused.reason
     world = World(*CASTLE.shape, CASTLE.entries)  # a world node started afresh: empty
     assert coord.load_plan(CASTLE, 1, PAPER).accepted
+
+
+@pytest.mark.parametrize('done_first', [False, True])
+def test_a_build_the_world_never_took_up_gives_way_to_the_plan_the_world_builds(
+        done_first, tmp_path):
+    # a coordinator that lost its journal took a second planner's plan before it heard the
+    # world, which is in use by the first planner's: the two agree on the world's plan
+    world = _world()  # in use by CASTLE below
+    small = make_plan([[1, 1]])  # two steps: one done leaves it unfinished
+    world_is_empty = World(*small.shape, small.entries)
+    world_is_empty.adopt_plan(plan_id(small), small.steps)
+    view = {'world': world_is_empty}
+    journal = Journal(tmp_path / 'coordinator.sqlite')
+    coord = Coordinator(journal=journal, world=lambda: _record(view['world'])())
+    assert coord.load_plan(small, 1, PAPER).accepted
+    if done_first:  # a step of it done: the world did take it up, so it is not dropped
+        robot = Robot(coord, 'r1')
+        step = robot.claim().step
+        assert perform_step(world_is_empty, 'r1', step).error is None
+        assert robot.report(step.id).accepted
+    assert not coord.load_plan(CASTLE, 3, PAPER).accepted  # the world does not build it yet
+    assert perform_step(world, 'r2', CASTLE.steps[0]).error is None
+    view['world'] = world  # the world in use by CASTLE is heard
+    ack = coord.load_plan(CASTLE, 3, PAPER)
+    if done_first:
+        assert not ack.accepted and coord.plan_id == plan_id(small)
+        return
+    assert ack.accepted and f'plan {plan_id(small)}, of which no step was done' in ack.reason
+    assert coord.plan_id == PID and journal.plan_id() == PID

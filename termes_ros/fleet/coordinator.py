@@ -224,10 +224,13 @@ class Coordinator:
         """Adopt ``plan``, batched for ``robots`` robots, under ``rules``.
 
         The same plan again is accepted and changes nothing. A different plan while a build is
-        unfinished (in memory or in the journal) is refused unless ``reset``; so is one after a
-        finished build while the world still holds blocks or robots (the world builds a plan
-        only from an empty grid). Steps the journal records as done for this plan are restored
-        as done (a restarted coordinator resumes).
+        unfinished (in memory or in the journal) is refused unless ``reset``, or unless the world
+        is in use by that plan and no step of the build in memory is done: the world never took
+        that build up (a coordinator that lost its journal took a second planner's plan), and
+        the coordinator follows the world. A different plan after a finished build is refused
+        while the world still holds blocks or robots (the world builds a plan only from an
+        empty grid). Steps the journal records as done for this plan are restored as done (a
+        restarted coordinator resumes).
         """
         if rules not in RULES:
             return self._refuse_plan(f'unknown rules {rules!r} (use paper or dag)')
@@ -238,10 +241,15 @@ class Coordinator:
         pid = plan_id(plan)
         if self._build is not None and self._build.plan_id == pid and not reset:
             return Ack(True, 'same plan, already loaded')
-        if self._build is not None and not self.finished and not reset:
-            return self._refuse_plan(f'build of plan {self._build.plan_id} is unfinished; '
-                                     f'refusing plan {pid} (request a reset to switch)')
         record = self._world_now() if self._build is not None else None
+        dropped = ''
+        if self._build is not None and not self.finished and not reset:
+            if not self._world_builds_instead(record, pid):
+                return self._refuse_plan(f'build of plan {self._build.plan_id} is unfinished; '
+                                         f'refusing plan {pid} (request a reset to switch)')
+            dropped = (f'; the world builds it, so plan {self._build.plan_id}, of which no '
+                       f'step was done, is dropped')
+            reset = True
         if record is not None and not reset and record.plan_id != pid and record.in_use:
             return self._refuse_plan(f'the world is in use by plan {record.plan_id}; '
                                      f'refusing plan {pid} until the world is cleared')
@@ -277,7 +285,13 @@ class Coordinator:
         self._refusal = ''
         if done_ids or claims:
             return Ack(True, f'resumed: {len(done_ids)} steps done, {len(claims)} claimed')
-        return Ack(True, 'loaded')
+        return Ack(True, 'loaded' + dropped)
+
+    def _world_builds_instead(self, record: Optional[WorldRecord], pid: str) -> bool:
+        """Whether the world is in use by plan ``pid``, not by the build in memory, of which no
+        step is done."""
+        return (record is not None and record.plan_id == pid != self._build.plan_id
+                and record.in_use and self._build.counts().done == 0)
 
     def resume(self) -> Optional[Ack]:
         """Resume the unfinished build the journal keeps, plan and all (None when there is

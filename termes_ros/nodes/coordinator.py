@@ -136,7 +136,9 @@ class CoordinatorNode(Node):
         self._expired_total = self._expired_recent = 0
         self._journal_path = journal
         self._waiters: list[Future] = []
-        self._refused_plan: Optional[PlanMsg] = None
+        self._refused_plans: dict[str, tuple[PlanMsg, Plan, str]] = {}
+        """Valid plans refused since the last one taken, oldest first (at most
+        :data:`PLANS_HEARD`): what a reset switches to, or the world turns out to build."""
         self._last_progress = 0.0
         self._dirty = True
         group = ReentrantCallbackGroup()
@@ -249,11 +251,14 @@ class CoordinatorNode(Node):
     def _load(self, msg: PlanMsg, plan: Plan, rules: str) -> None:
         ack = self.coordinator.load_plan(plan, msg.robots, rules, reset=self._auto_reset)
         if ack.accepted:
-            self._refused_plan = None
+            self._refused_plans.clear()
             self.get_logger().info(f'plan {msg.plan_id} ({len(plan.steps)} steps, {rules} '
                                    f'rules): {ack.reason}')
         else:
-            self._refused_plan = msg
+            self._refused_plans.pop(msg.plan_id, None)
+            self._refused_plans[msg.plan_id] = (msg, plan, rules)
+            while len(self._refused_plans) > PLANS_HEARD:
+                del self._refused_plans[next(iter(self._refused_plans))]
             self.get_logger().error(f'competing plan {msg.plan_id} refused (another planner?): '
                                     f'{ack.reason}')
         self._changed()
@@ -279,6 +284,9 @@ class CoordinatorNode(Node):
         self._heights_as_of = time.monotonic() - max(0.0, age)
         if msg.plan_id != self._world_plan:
             self._world_plan = msg.plan_id
+            refused = self._refused_plans.get(msg.plan_id)
+            if refused is not None and msg.plan_id != self.coordinator.plan_id:
+                self._load(*refused)  # taken if the world is in use by it (load_plan)
             self._changed()
 
     def _world_ready(self) -> bool:
@@ -298,14 +306,16 @@ class CoordinatorNode(Node):
             self._tally.refused('reset', response.reason)
             self.get_logger().warn(response.reason)
             return response
-        pending = self._refused_plan
-        if request.plan_id and (pending is None or pending.plan_id != request.plan_id):
+        refused = list(self._refused_plans.values())
+        pending = (self._refused_plans.get(request.plan_id) if request.plan_id
+                   else refused[-1] if refused else None)
+        if request.plan_id and pending is None:
             response.accepted = False
             response.reason = f'no refused plan {request.plan_id} to switch to'
             return response
         self.coordinator.reset()
         if pending is not None:
-            self._on_plan(pending)
+            self._on_plan(pending[0])
         self._changed()
         now = f', now building {self.coordinator.plan_id}' if self.coordinator.plan_id else ''
         response.accepted, response.reason = True, 'reset' + now
