@@ -205,6 +205,33 @@ def test_a_robot_that_dies_mid_build_has_its_steps_rescheduled(robots):
     assert any(r.phase == Phase.DRAINING and 'robot2' in r.gone for r in team.revisions)
 
 
+def test_a_wait_on_a_dead_robot_ends_when_a_restarted_coordinator_is_heard():
+    # the coordinator that cut the revision is gone before it saw robot2 die: only the new
+    # coordinator's revision (another epoch, gathering) can tell robot1 to stop waiting (it
+    # waited for the dead robot until the run timed out: dag-3 run 5 of the soak)
+    plan = make_plan(load_structure('castle'))  # its first part waits for the second's
+    team = Team(plan, 2, lease=60.0)
+    team.run_until(lambda: bool(team.revisions) and team.revisions[-1].phase == Phase.RUNNING)
+    team.kill('robot2')  # before its first action: robot1 soon waits for one
+    robot1 = team.agents['robot1']
+    end = time.monotonic() + 10.0
+    while 'waiting for robot2' not in robot1.state.detail:  # told after WAIT_SAY_SECONDS
+        assert time.monotonic() < end, robot1.state
+        time.sleep(0.05)
+    restarted = Revision(team.plan_id, 'restarted', -1, Phase.GATHERING, (), None)
+    with team.lock:
+        team.world.retire('robot2')  # a stray to the new coordinator: taken off the world
+    for board in team.boards:
+        board.heard_revision(restarted)
+    end = time.monotonic() + 5.0
+    while robot1.state.detail != 'the coordinator gathers robots for the first revision':
+        assert time.monotonic() < end, robot1.state
+        time.sleep(0.05)
+    body = team.world.robots['robot1']
+    assert body.cell is None and not body.carrying  # it went home by the world's heights
+    team._stop = True
+
+
 def test_a_robot_that_joins_gets_a_share_of_the_steps_left():
     team = Team(CASTLE, 2)
     team.run_until(lambda: len(team.world.done_by) >= 10)

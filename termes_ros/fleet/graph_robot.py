@@ -256,9 +256,18 @@ class Follower:
     def _superseded(self, revision: Revision) -> bool:
         """Whether a newer revision, a drain or the end of the build was heard."""
         latest = self._board.revision
+        return self._replaced(revision) or (latest is not None
+                                            and latest.phase != Phase.RUNNING)
+
+    def _replaced(self, revision: Revision) -> bool:
+        """Whether another revision than ``revision`` was heard (a newer one, or a restarted
+        coordinator's, which knows nothing of ``revision``), or the build ended or is stuck:
+        every wait in ``revision`` is then void. A drain of ``revision`` is not: its members
+        finish the step they are in."""
+        latest = self._board.revision
         return latest is not None and (
             (latest.epoch, latest.number) != (revision.epoch, revision.number)
-            or latest.phase != Phase.RUNNING)
+            or latest.phase in (Phase.FINISHED, Phase.STUCK))
 
     def _wait_state(self, revision: Revision, robot_id: str, index: int) -> Optional[bool]:
         """True: the action is done; False: it will never happen (void); None: not yet."""
@@ -288,6 +297,8 @@ class Follower:
                     break
                 if state is False:
                     raise _Void(f'{rid} will not complete its action {index}')
+                if self._replaced(revision):
+                    raise _Void(f'revision {revision.number} was replaced')
                 if self._stopping():
                     raise _Void('stopping')
                 if time.monotonic() - say >= WAIT_SAY_SECONDS:
