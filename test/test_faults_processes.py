@@ -78,9 +78,9 @@ class Watch:
 
     def close(self) -> None:
         self._executor.shutdown()
+        self._thread.join(timeout=5.0)  # no callback still running when the node is destroyed
         self._node.destroy_node()
         rclpy.try_shutdown(context=self._context)
-        self._thread.join(timeout=5.0)
 
 
 @pytest.fixture

@@ -87,10 +87,10 @@ def graph(ros_env):
     thread.start()
     yield context, nodes[0], nodes[2], nodes[1]
     executor.shutdown()
+    thread.join(timeout=5)  # no callback still running when its node is destroyed
     for node in nodes:
         node.destroy_node()
     rclpy.try_shutdown(context=context)
-    thread.join(timeout=5)
 
 
 def publish(context, msg: PlanMsg) -> Node:
@@ -216,10 +216,10 @@ def _spinning(*make_nodes):
 
     def stop() -> None:
         executor.shutdown()
+        thread.join(timeout=5)  # no callback still running when its node is destroyed
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
-        thread.join(timeout=5)
     return nodes, stop
 
 

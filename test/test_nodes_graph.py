@@ -39,10 +39,10 @@ def spinning(make_nodes):
         yield context, executor
     finally:
         executor.shutdown()
+        thread.join(timeout=5)  # no callback still running when its node is destroyed
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
-        thread.join(timeout=5)
 
 
 @pytest.fixture(params=['paper'])
