@@ -175,10 +175,7 @@ def test_a_coordinator_that_took_a_plan_the_world_does_not_build_follows_the_wor
     (world, op), stop = _spinning(lambda c: WorldNode(context=c, parameter_overrides=[journal]),
                                   Operator)
     planner, stop_planner = _spinning(lambda c: publish(c, message(PLAN)))
-    wait_for(lambda: world.world is not None and world._plan_id == plan_id(PLAN))
-    entry = PLAN.steps[0].path[0]
-    assert op.call(WorldAction, robot_id='r1', request_id=1,
-                   action=WorldAction.Request.ACTION_MOVE, cell=cell_msg(entry)).accepted
+    _put_in_use(world, op)
     stop()
     stop_planner()
     stops = []
@@ -200,6 +197,15 @@ def test_a_coordinator_that_took_a_plan_the_world_does_not_build_follows_the_wor
     finally:
         for stop_one in reversed(stops):
             stop_one()
+
+
+def _put_in_use(world: WorldNode, op: Operator) -> None:
+    """Once ``world`` holds PLAN, put robot r1 on its first entry: the world is in use by it
+    and follows no other plan."""
+    wait_for(lambda: world.world is not None and world._plan_id == plan_id(PLAN))
+    entry = PLAN.steps[0].path[0]
+    assert op.call(WorldAction, robot_id='r1', request_id=1,
+                   action=WorldAction.Request.ACTION_MOVE, cell=cell_msg(entry)).accepted
 
 
 def _spinning(*make_nodes):
@@ -231,10 +237,7 @@ def test_a_coordinator_without_its_journal_takes_up_the_plan_the_world_holds(ros
     stop_second = None
     try:
         planner, stop_planner = _spinning(lambda c: publish(c, message(PLAN)))
-        wait_for(lambda: world.world is not None and world._plan_id == plan_id(PLAN))
-        entry = PLAN.steps[0].path[0]
-        assert op.call(WorldAction, robot_id='r1', request_id=1,
-                       action=WorldAction.Request.ACTION_MOVE, cell=cell_msg(entry)).accepted
+        _put_in_use(world, op)
         stop_first()
         stop_planner()
         _, stop_other = _spinning(lambda c: publish(c, message(OTHER)))  # heard first
