@@ -204,6 +204,11 @@ class CoordinatorNode(Node):
         except TermesInputError as exc:
             self.get_logger().error(f'plan {msg.plan_id} refused: {exc}')
             return
+        self._heard(msg, plan, rules)
+
+    def _heard(self, msg: PlanMsg, plan: Plan, rules: str) -> None:
+        """A valid plan heard, or one refused before offered again: loaded when a build is
+        under way (which may refuse it), else held until the world's first state."""
         if self.coordinator.plan_id:
             self._load(msg, plan, rules)
             return
@@ -286,7 +291,7 @@ class CoordinatorNode(Node):
             self._world_plan = msg.plan_id
             refused = self._refused_plans.get(msg.plan_id)
             if refused is not None and msg.plan_id != self.coordinator.plan_id:
-                self._load(*refused)  # taken if the world is in use by it (load_plan)
+                self._heard(*refused)  # taken if the world is in use by it (load_plan)
             self._changed()
 
     def _world_ready(self) -> bool:
@@ -315,7 +320,7 @@ class CoordinatorNode(Node):
             return response
         self.coordinator.reset()
         if pending is not None:
-            self._on_plan(pending[0])
+            self._heard(*pending)
         self._changed()
         now = f', now building {self.coordinator.plan_id}' if self.coordinator.plan_id else ''
         response.accepted, response.reason = True, 'reset' + now
