@@ -142,10 +142,13 @@ world=$!
 coordinator=$!
 while [ ! -e "$OUT/fill" ]; do sleep 0.05; done
 cat /dev/zero > "$MOUNT/filler" 2> /dev/null
-wait $world; echo $? > "$OUT/world.rc"  # it journals every action: the first to hit the full disk
-sleep 2  # the coordinator fails on its next write; one with nothing to write is stopped
-kill -INT $coordinator 2> /dev/null
-wait $coordinator; echo $? > "$OUT/coordinator.rc"
+# The first to write stops: the coordinator on a claim, or the world on an action.
+wait -n -p first $world $coordinator; echo $? > "$OUT/first.rc"
+if [ "$first" = "$world" ]; then echo world; else echo coordinator; fi > "$OUT/first"
+other=$(( first == world ? coordinator : world ))
+sleep 2  # the other fails on its next write; one with nothing to write is stopped
+kill -INT $other 2> /dev/null
+wait $other; echo $? > "$OUT/other.rc"
 rm "$MOUNT/filler"
 cp -a "$MOUNT/." "$OUT/journals/"
 """
@@ -182,7 +185,7 @@ def test_journals_on_a_disk_that_fills_stop_the_nodes_and_a_restart_resumes(
     (out / 'journals').mkdir(parents=True)
     mount.mkdir()
     env = dict(ros_env, MOUNT=str(mount), OUT=str(out), PYTHON=node_command('world')[0])
-    full = subprocess.Popen(['unshare', '-m', '--propagation', 'private', 'sh', '-c',
+    full = subprocess.Popen(['unshare', '-m', '--propagation', 'private', 'bash', '-c',
                              FULL_DISK.format(size=DISK_SIZE)], env=env, start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     nodes = Nodes(ros_env, tmp_path, launcher.popen)
@@ -194,11 +197,13 @@ def test_journals_on_a_disk_that_fills_stop_the_nodes_and_a_restart_resumes(
         watch.wait(lambda: watch.world is not None and len(watch.world.done_steps) >= FULL_AT)
         (out / 'fill').touch()
         assert full.wait(timeout=90.0) == 0, full.stdout.read()
-        assert (out / 'world.rc').read_text().strip() == '2'
-        _one_line_error(out / 'world.log')
-        if (out / 'coordinator.rc').read_text().strip() != '0':  # it had something to write
-            assert (out / 'coordinator.rc').read_text().strip() == '2'
-            _one_line_error(out / 'coordinator.log')
+        first = (out / 'first').read_text().strip()
+        assert (out / 'first.rc').read_text().strip() == '2', first
+        _one_line_error(out / f'{first}.log')
+        other = 'coordinator' if first == 'world' else 'world'
+        if (out / 'other.rc').read_text().strip() != '0':  # it had something to write
+            assert (out / 'other.rc').read_text().strip() == '2', other
+            _one_line_error(out / f'{other}.log')
         assert str(mount) not in Path('/proc/mounts').read_text()
         nodes.start('world', 'world', f'journal:={out}/journals/world.sqlite')
         nodes.start('coordinator', 'coordinator',
