@@ -11,15 +11,17 @@ from __future__ import annotations
 
 import threading
 import time
+from typing import Optional
 
 import numpy as np
 import pytest
 
 from termes_ros.fleet.agent import Agent, GraphLink, LocalCoordinatorLink
-from termes_ros.fleet.coordinator import Coordinator, WorldRecord
+from termes_ros.fleet.coordinator import Coordinator, RevisionJob, WorldRecord
 from termes_ros.fleet.driver import Pace, SimulatedDriver, local_world_link
 from termes_ros.fleet.graph_robot import Board, Count, WorldView
 from termes_ros.fleet.graph_run import Phase, Revision
+from termes_ros.fleet.journal import Journal
 from termes_ros.fleet.observer import BodyObserver, RuleObserver
 from termes_ros.fleet.status import ClaimStatus, RobotMode
 from termes_ros.fleet.world import World
@@ -243,7 +245,38 @@ def test_a_robot_that_joins_gets_a_share_of_the_steps_left():
     assert team.world.done_by and 'robot9' in set(team.world.done_by.values())
 
 
+@pytest.mark.parametrize('under_way', ['no', 'journal', 'world'])
+def test_a_build_under_way_gathers_robots_for_a_lease_at_most(under_way, tmp_path):
+    """A restarted coordinator gathered for all of ``gather_seconds`` while the robots still at
+    work registered again within about a heartbeat (the dag-5 soak lost 6.3 s a run to it)."""
+    now = [0.0]
+    pid = plan_id(CASTLE)
+    heights = [[0] * CASTLE.shape[1] for _ in range(CASTLE.shape[0])]
+    heights[0][0] = int(under_way == 'world')  # a block on the grid: the world is in use
+    journal = Journal(tmp_path / 'coordinator.sqlite')
+    if under_way == 'journal':
+        journal.start(pid, len(CASTLE.steps), CASTLE, 2, DAG)
+        journal.record_done(0)
+    record = WorldRecord(pid, {}, heights)
+    coordinator = Coordinator(lease_seconds=3.0, clock=lambda: now[0], journal=journal,
+                              world=lambda: record, gather_seconds=5.0)
+    assert coordinator.load_plan(CASTLE, 2, DAG).accepted
+    session = coordinator.register('r1').session
+
+    def job_at(seconds: float) -> Optional[RevisionJob]:
+        now[0] = seconds
+        assert coordinator.heartbeat('r1', session).accepted
+        return coordinator.revision_job()
+
+    assert job_at(0.0) is None and job_at(2.9) is None  # one robot of the two planned
+    if under_way == 'no':
+        assert job_at(3.0) is None and job_at(4.9) is None
+    job = job_at(3.0 if under_way != 'no' else 5.0)
+    assert job is not None and job.robots == ('r1',)
+
+
 def test_no_revision_is_cut_from_a_world_older_than_the_robots_last_action():
+    record = None
     coordinator = Coordinator(world=lambda: record, gather_seconds=0.0)
     coordinator.load_plan(CASTLE, 1, DAG)
     session = coordinator.register('r1').session

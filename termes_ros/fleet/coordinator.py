@@ -266,7 +266,9 @@ class Coordinator:
             else:
                 self._journal.start(pid, len(plan.steps), plan, robots, rules)
         self._build = Build(plan, robots, rules, self._clock, self._fleet)
-        self._graph = (GraphRun(plan, pid, robots, self.epoch, self._clock, self.gather_seconds)
+        under_way = not reset and (done_ids or claims or self._world_in_use_by(pid))
+        gather = min(self.gather_seconds, self.lease_seconds) if under_way else self.gather_seconds
+        self._graph = (GraphRun(plan, pid, robots, self.epoch, self._clock, gather)
                        if rules == DAG else None)
         for robot in self._robots.values():
             robot.step_id = None
@@ -286,6 +288,11 @@ class Coordinator:
         if done_ids or claims:
             return Ack(True, f'resumed: {len(done_ids)} steps done, {len(claims)} claimed')
         return Ack(True, 'loaded' + dropped)
+
+    def _world_in_use_by(self, pid: str) -> bool:
+        """Whether the world is in use by plan ``pid`` (its build is under way)."""
+        record = self._world_now()
+        return record is not None and record.plan_id == pid and record.in_use
 
     def _world_builds_instead(self, record: Optional[WorldRecord], pid: str) -> bool:
         """Whether the world is in use by plan ``pid``, not by the build in memory, of which no

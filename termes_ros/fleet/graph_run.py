@@ -7,7 +7,9 @@ actions by publishing their completed-action counts (:mod:`termes_ros.fleet.grap
 The coordinator is out of that loop; it only decides when a new revision is needed:
 
 - *gathering*: a plan is loaded; the first revision is cut once as many robots hold a lease as
-  the plan was made for, or ``gather_seconds`` after the first robot came;
+  the plan was made for, or ``gather_seconds`` after the first robot came (a build under way,
+  resumed by a restarted coordinator, gathers for at most a lease: the robots still at work
+  register again within about a heartbeat, and one that does not is as good as gone);
 - *running*: a robot that joins, or a member that is *gone* (its lease lapsed, or it came back
   as a fresh process that lost its place), starts a drain;
 - *draining*: robots finish the step they are in (a wait on a gone robot, or on one that

@@ -115,7 +115,8 @@ class CoordinatorNode(Node):
         self._admin_token = admin_token(token_file)
         gather = common.declare(self, 'gather_seconds', 5.0,
                                 'dag rules: longest wait for the planned team before the first '
-                                'schedule revision, s')
+                                'schedule revision, s (at most lease_seconds for a build under '
+                                'way)')
         self._world_record: Optional[WorldRecord] = None
         self._held_plans: dict[str, tuple[PlanMsg, Plan, str]] = {}
         self._world_wait_until = time.monotonic() + WORLD_WAIT_SECONDS
