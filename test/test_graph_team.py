@@ -275,6 +275,23 @@ def test_a_build_under_way_gathers_robots_for_a_lease_at_most(under_way, tmp_pat
     assert job is not None and job.robots == ('r1',)
 
 
+def test_a_restarted_coordinator_leaves_the_bodies_of_robots_at_work_for_a_lease():
+    """A restarted coordinator took every body off the grid at once, since none held a lease
+    with it yet: robots still at work had the rest of their step refused (dag-5 soak, run 8)."""
+    now = [0.0]
+    heights = [[0] * CASTLE.shape[1] for _ in range(CASTLE.shape[0])]
+    record = WorldRecord(plan_id(CASTLE), {}, heights, frozenset({'r1', 'r2'}))
+    coordinator = Coordinator(lease_seconds=3.0, clock=lambda: now[0], world=lambda: record)
+    assert coordinator.load_plan(CASTLE, 2, DAG).accepted
+    assert coordinator.strays() == []
+    now[0] = 1.0
+    session = coordinator.register('r1').session
+    for seconds, strays in ((1.0, []), (3.9, []), (4.0, ['r2'])):
+        now[0] = seconds
+        assert coordinator.heartbeat('r1', session).accepted
+        assert coordinator.strays() == strays  # r2 is gone: it did not register within a lease
+
+
 def test_no_revision_is_cut_from_a_world_older_than_the_robots_last_action():
     record = None
     coordinator = Coordinator(world=lambda: record, gather_seconds=0.0)

@@ -597,9 +597,14 @@ class Coordinator:
 
     def strays(self) -> list[str]:
         """Robots the world shows on the grid (or carrying) that hold no lease: bodies left by
-        robots that are gone, which the caller takes off the world before a revision is cut."""
+        robots that are gone, which the caller takes off the world before a revision is cut.
+
+        None before the robots had a lease's time to register, counted from the first that
+        did: a restarted coordinator knows none of the robots still at work, and taking their
+        bodies off would refuse the rest of the step each is in."""
         record = self._world_now()
-        if record is None or self._graph is None or self._graph.phase == Phase.RUNNING:
+        if (record is None or self._graph is None or self._graph.phase == Phase.RUNNING
+                or self._graph.gathered_for() < self.lease_seconds):
             return []
         now = self._clock()
         leased = {rid for rid, r in self._robots.items() if r.expires >= now}

@@ -109,6 +109,10 @@ class GraphRun:
         if self._first_robot is None:
             self._first_robot = self.clock()
 
+    def gathered_for(self) -> float:
+        """Seconds since the first robot came (0 before one did)."""
+        return 0.0 if self._first_robot is None else self.clock() - self._first_robot
+
     def joined(self, robot_id: str, resuming: bool) -> bool:
         """A robot registered; ``resuming``: it keeps its place (only its session was lost).
         Whether the revision to publish changed."""
@@ -173,8 +177,7 @@ class GraphRun:
         if self._cutting or not live or self.phase in (Phase.FINISHED, Phase.STUCK):
             return False
         if self.phase == Phase.GATHERING:
-            waited = self._first_robot is not None and (
-                self.clock() - self._first_robot >= self.gather_seconds)
+            waited = self._first_robot is not None and self.gathered_for() >= self.gather_seconds
             return len(live) >= self.planned_robots or waited
         return self.ended()
 
