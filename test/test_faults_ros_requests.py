@@ -16,15 +16,18 @@ from typing import Callable
 import needs_ros  # noqa: F401 - skips this module without rclpy and termes_msgs
 import pytest
 import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.task import Future
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from termes_msgs.msg import Plan as PlanMsg, PlanProgress
-from termes_msgs.srv import (ClaimStep, ExecuteStep, RegisterRobot, ReportStep, ResetBuild,
-                             WorldAction)
+from termes_msgs.srv import (ClaimStep, ExecuteStep, Heartbeat, RegisterRobot, ReportStep,
+                             ResetBuild, WorldAction)
 
 from termes_ros.nodes import common
-from termes_ros.nodes.convert import cell_msg, plan_msg
+from termes_ros.nodes.agent import AgentNode
+from termes_ros.nodes.convert import cell_msg, duration_msg, plan_msg
 from termes_ros.nodes.coordinator import CoordinatorNode
 from termes_ros.nodes.world import WorldNode
 from termes_ros.planning.plan import plan_id
@@ -254,3 +257,59 @@ def test_a_coordinator_without_its_journal_takes_up_the_plan_the_world_holds(ros
         if stop_second is not None:
             stop_second()
         stop()
+
+
+class StalledCoordinator(Node):
+    """Registers robots, never answers a claim and refuses every heartbeat: what a robot sees
+    when the coordinator died holding its call and a restarted one knows none of its
+    sessions."""
+
+    def __init__(self, context) -> None:
+        super().__init__('coordinator', context=context)
+        self.registrations: list[float] = []
+        self._never = Future()
+        group = ReentrantCallbackGroup()  # the claim that never ends holds no other callback
+        self.create_service(RegisterRobot, common.REGISTER_SERVICE, self._on_register,
+                            callback_group=group)
+        self.create_service(ClaimStep, common.CLAIM_SERVICE, self._on_claim, callback_group=group)
+        self.create_service(Heartbeat, common.HEARTBEAT_SERVICE, self._on_heartbeat,
+                            qos_profile=common.heartbeats(), callback_group=group)
+
+    def _on_register(self, request, response):
+        self.registrations.append(time.monotonic())
+        response.accepted, response.session = True, f'session{len(self.registrations)}'
+        response.lease = duration_msg(3.0)
+        return response
+
+    async def _on_claim(self, request, response):
+        await self._never
+        return response
+
+    def _on_heartbeat(self, request, response):
+        response.reason = 'unknown session'
+        return response
+
+
+def test_a_refused_heartbeat_gives_up_the_call_the_dead_coordinator_holds(ros_env) -> None:
+    """A robot waited out its whole service timeout (5 s) for the answer to a claim or report
+    sent to a coordinator that had died, so it registered with the restarted coordinator 3 to
+    5 s after it was up (paper-5 soak, run 7): it now gives the call up at the first refused
+    heartbeat. The timeout here is 60 s, so only that can bring the second registration."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    coordinator = StalledCoordinator(context)
+    nodes = [coordinator, WorldNode(context=context), AgentNode(
+        context=context, parameter_overrides=[Parameter('service_timeout', value=60.0)])]
+    for node in nodes:
+        executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    try:
+        wait_for(lambda: len(coordinator.registrations) >= 2, seconds=30.0)
+    finally:
+        executor.shutdown()
+        thread.join(timeout=5)
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -125,6 +125,7 @@ class _Services:
         self._stop = stop
         self._logger = node.get_logger()
         self._waiting_for = ''
+        self._coordinator_answer: Optional[threading.Event] = None
         self.register = node.create_client(RegisterRobot, common.REGISTER_SERVICE,
                                            callback_group=group)
         self.claim = node.create_client(ClaimStep, common.CLAIM_SERVICE, callback_group=group)
@@ -162,19 +163,31 @@ class _Services:
 
     def call(self, client, request, extra_wait: float = 0.0, timeout: Optional[float] = None):
         """The answer to ``request`` within the service timeout (or ``timeout``) plus
-        ``extra_wait`` seconds, else None."""
+        ``extra_wait`` seconds, else None (at once for a call to the coordinator that
+        :meth:`abandon_coordinator_call` gave up)."""
         if not self._wait_for_service(client):
             return None
         answered = threading.Event()
+        if client in (self.register, self.claim, self.report):
+            self._coordinator_answer = answered
         future = client.call_async(request)
         future.add_done_callback(lambda _: answered.set())
         try:
             self._stop.wait((self._timeout if timeout is None else timeout) + extra_wait,
                             answered)
         finally:
+            self._coordinator_answer = None
             if not future.done():
                 client.remove_pending_request(future)
         return future.result()
+
+    def abandon_coordinator_call(self) -> None:
+        """Give up the worker's call to the coordinator, if one waits (from any thread): the
+        coordinator that would answer it is gone, so waiting out the service timeout only
+        holds the robot back from registering with the one that is there now."""
+        answer = self._coordinator_answer
+        if answer is not None:
+            answer.set()
 
 
 class RosCoordinatorLink:
@@ -329,6 +342,7 @@ class AgentNode(Node):
                                    f'{", ".join(sorted(DRIVERS))})')
         self.stopping = _StopFlag(self.context)
         services = _Services(self, timeout, self.stopping)
+        self._calls = services
         self._sim_services = services if driver == 'simulated' else None
         self._state_pub = self.create_publisher(RobotState, common.ROBOT_STATE_TOPIC,
                                                 common.latched(common.ROBOT_STATE_DEPTH))
@@ -487,12 +501,14 @@ class AgentNode(Node):
 
     def _beat_answered(self, future, session: str) -> None:
         """A refused heartbeat means the coordinator lost the session (it restarted, or the
-        lease lapsed): the robot registers again at its next chance."""
+        lease lapsed): the robot gives up any call still waiting for the coordinator's answer
+        and registers again at its next chance."""
         answer = future.result() if not future.cancelled() else None
         if answer is not None and not answer.accepted and self.agent.session == session:
             self.get_logger().warn(f'{self.robot_id}: heartbeat refused ({answer.reason}); '
                                    'registering again')
             self.agent.session_lost()
+            self._calls.abandon_coordinator_call()
 
     def _on_change(self, state: AgentState) -> None:
         """Publish a new state; a new reason to wait is logged too."""
