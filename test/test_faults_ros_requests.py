@@ -21,7 +21,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.task import Future
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from termes_msgs.msg import Plan as PlanMsg, PlanProgress
+from termes_msgs.msg import HeightMap, Plan as PlanMsg, PlanProgress, WorldState
 from termes_msgs.srv import (ClaimStep, ExecuteStep, Heartbeat, RegisterRobot, ReportStep,
                              ResetBuild, WorldAction)
 
@@ -307,6 +307,75 @@ def test_a_refused_heartbeat_gives_up_the_call_the_dead_coordinator_holds(ros_en
     thread.start()
     try:
         wait_for(lambda: len(coordinator.registrations) >= 2, seconds=30.0)
+    finally:
+        executor.shutdown()
+        thread.join(timeout=5)
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+class StalledWorld(Node):
+    """Takes world actions and never answers them: a world that died holding a robot's
+    request. ``restart()`` publishes a world state from a new publisher, as a restarted world
+    does."""
+
+    def __init__(self, context) -> None:
+        super().__init__('world', context=context)
+        self.requests: list[float] = []
+        self._never = Future()
+        self.create_service(WorldAction, common.WORLD_ACTION_SERVICE, self._on_action,
+                            callback_group=ReentrantCallbackGroup())
+        self._state = self.create_publisher(WorldState, common.WORLD_STATE_TOPIC,
+                                            common.latched(1))
+
+    async def _on_action(self, request, response):
+        self.requests.append(time.monotonic())
+        await self._never
+        return response
+
+    def state(self) -> WorldState:
+        rows, cols = PLAN.shape
+        return WorldState(plan_id=plan_id(PLAN), heights=HeightMap(
+            rows=rows, cols=cols, heights=[0] * (rows * cols)))
+
+    def publish(self) -> None:
+        self._state.publish(self.state())
+
+    def restart(self) -> None:
+        self.destroy_publisher(self._state)
+        self._state = self.create_publisher(WorldState, common.WORLD_STATE_TOPIC,
+                                            common.latched(1))
+        self.publish()
+
+
+def test_a_restarted_world_gets_again_at_once_the_request_the_dead_world_held(
+        ros_env) -> None:
+    """A robot waited out its whole service timeout (5 s) for the answer to a world request
+    sent to a world that had been killed, though the world was back within a second: it now
+    sends the request again when it hears a restarted world's first state. The request here is
+    the one a starting agent sends first (retire its old body); its moves go the same way."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    world = StalledWorld(context)
+    planner = publish(context, message(PLAN))
+    agent = AgentNode(context=context,
+                      parameter_overrides=[Parameter('service_timeout', value=60.0)])
+    nodes = [world, planner, agent]
+    for node in nodes:
+        executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    try:
+        wait_for(lambda: world.requests and plan_id(PLAN) in agent._plans)
+        for _ in range(3):
+            world.publish()
+        wait_for(lambda: agent._world_msg is not None)
+        time.sleep(1.0)
+        assert len(world.requests) == 1  # the same world: the robot waits on
+        world.restart()
+        wait_for(lambda: len(world.requests) >= 2, seconds=30.0)
     finally:
         executor.shutdown()
         thread.join(timeout=5)

@@ -125,7 +125,8 @@ class _Services:
         self._stop = stop
         self._logger = node.get_logger()
         self._waiting_for = ''
-        self._coordinator_answer: Optional[threading.Event] = None
+        self._waiting: Optional[tuple[Any, threading.Event]] = None
+        """The client the worker waits on for an answer, and the event that ends the wait."""
         self.register = node.create_client(RegisterRobot, common.REGISTER_SERVICE,
                                            callback_group=group)
         self.claim = node.create_client(ClaimStep, common.CLAIM_SERVICE, callback_group=group)
@@ -163,31 +164,29 @@ class _Services:
 
     def call(self, client, request, extra_wait: float = 0.0, timeout: Optional[float] = None):
         """The answer to ``request`` within the service timeout (or ``timeout``) plus
-        ``extra_wait`` seconds, else None (at once for a call to the coordinator that
-        :meth:`abandon_coordinator_call` gave up)."""
+        ``extra_wait`` seconds, else None (at once when :meth:`abandon` gave it up)."""
         if not self._wait_for_service(client):
             return None
         answered = threading.Event()
-        if client in (self.register, self.claim, self.report):
-            self._coordinator_answer = answered
+        self._waiting = (client, answered)
         future = client.call_async(request)
         future.add_done_callback(lambda _: answered.set())
         try:
             self._stop.wait((self._timeout if timeout is None else timeout) + extra_wait,
                             answered)
         finally:
-            self._coordinator_answer = None
+            self._waiting = None
             if not future.done():
                 client.remove_pending_request(future)
         return future.result()
 
-    def abandon_coordinator_call(self) -> None:
-        """Give up the worker's call to the coordinator, if one waits (from any thread): the
-        coordinator that would answer it is gone, so waiting out the service timeout only
-        holds the robot back from registering with the one that is there now."""
-        answer = self._coordinator_answer
-        if answer is not None:
-            answer.set()
+    def abandon(self, *clients) -> None:
+        """Give up the worker's call if it waits on one of ``clients`` (from any thread): the
+        server that would answer it is gone, so waiting out the service timeout only holds the
+        robot back from the one that is there now."""
+        waiting = self._waiting
+        if waiting is not None and waiting[0] in clients:
+            waiting[1].set()
 
 
 class RosCoordinatorLink:
@@ -351,6 +350,7 @@ class AgentNode(Node):
         self._plans: dict[str, Plan] = {}
         self._early_revision: Optional[ScheduleRevision] = None
         self._world_msg: Optional[WorldState] = None
+        self._world_sequence = 0
         self._viewed: tuple[Optional[WorldState], Optional[WorldView]] = (None, None)
         self._count_pub = self.create_publisher(ActionCount, common.ACTION_COUNTS_TOPIC,
                                                 common.latched(1))
@@ -411,14 +411,22 @@ class AgentNode(Node):
     def _on_count(self, msg: ActionCount) -> None:
         self._board.heard_count(count_of(msg))
 
-    def _on_world(self, msg: WorldState) -> None:
+    def _on_world(self, msg: WorldState, info: dict[str, Any]) -> None:
         """Keep the latest world state of a known plan whose grid has that plan's shape; it is
         read only when the way home needs it (:meth:`_world_view`): a world state comes after
-        every step done, and reading each would cost every robot CPU at every step."""
+        every step done, and reading each would cost every robot CPU at every step.
+
+        A state that starts a new publication sequence comes from a world that restarted: a
+        world request still waiting for the old world's answer is sent again at once, as it
+        would be after the service timeout."""
         plan = self._plans.get(msg.plan_id)
         shape = (msg.heights.rows, msg.heights.cols)
         if (plan is not None and shape == plan.shape
                 and len(msg.heights.heights) == shape[0] * shape[1]):
+            sequence = info.get('publication_sequence_number') or 0
+            if sequence < self._world_sequence:
+                self._calls.abandon(self._calls.world, self._calls.world_step)
+            self._world_sequence = sequence
             self._world_msg = msg
 
     def _world_view(self) -> Optional[WorldView]:
@@ -477,7 +485,7 @@ class AgentNode(Node):
         of this robot id left in the world (maybe on the grid, with a block) is retired first,
         before this run acts; the world counts a block it held. No body: nothing to do."""
         services = self._sim_services
-        services.call(services.world, WorldAction.Request(
+        services.call_world(services.world, WorldAction.Request(
             robot_id=self.robot_id, action=WorldAction.Request.ACTION_RETIRE))
 
     def _beat(self) -> None:
@@ -508,7 +516,8 @@ class AgentNode(Node):
             self.get_logger().warn(f'{self.robot_id}: heartbeat refused ({answer.reason}); '
                                    'registering again')
             self.agent.session_lost()
-            self._calls.abandon_coordinator_call()
+            calls = self._calls
+            calls.abandon(calls.register, calls.claim, calls.report)
 
     def _on_change(self, state: AgentState) -> None:
         """Publish a new state; a new reason to wait is logged too."""
