@@ -1,8 +1,9 @@
 """``termes bench faults``: chaos runs of a real multi-process team, under a CPU hog per core.
 
 For every rule set of ``--rules`` and every team size of ``--robots``, the team first builds
-the structure undisturbed (``termes team``'s runner) to time it, then builds it ``--runs`` times
-under every fault of :mod:`termes_ros.cli.chaos` (kills, a join, a pause past the lease,
+the structure undisturbed (``termes team``'s runner) ``--fault-free-runs`` times to time it
+(their median: one run on a loaded machine is a noisy yardstick), then builds it ``--runs``
+times under every fault of :mod:`termes_ros.cli.chaos` (kills, a join, a pause past the lease,
 coordinator, world and planner restarts, a torn journal, a full disk, a second planner, a rogue
 participant), each run with its own fault schedule (seeds ``--seed``, ``--seed`` + 1, ...).
 Meanwhile ``--hogs`` processes (default: one per core) spin the CPU. The full disk needs root:
@@ -24,6 +25,7 @@ from dataclasses import dataclass, field, replace
 import os
 from pathlib import Path
 import random
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -73,17 +75,22 @@ def stop_hogs(hogs: list[subprocess.Popen]) -> None:
         hog.wait()
 
 
-def soak(opts: TeamOptions, runs: int, kills: int, lease: float, seed: int, full_disk: bool,
-         base_dir: Path) -> Soak:
-    """The fault-free run, then ``runs`` chaos runs of ``opts``; a line printed per run."""
+def soak(opts: TeamOptions, fault_free_runs: int, runs: int, kills: int, lease: float,
+         seed: int, full_disk: bool, base_dir: Path) -> Soak:
+    """``fault_free_runs`` fault-free runs (their median is the fault-free time), then ``runs``
+    chaos runs of ``opts``; a line printed per run."""
     name = f'{opts.rules}-{opts.robots}'
-    baseline = run_team(replace(opts, log_dir=str(base_dir / name / 'fault-free')))
-    if not baseline.ok:
-        raise TermesInputError(f'the fault-free run of {name} failed: '
-                               f'{baseline.error or "not clean"} '
-                               f'(logs in {base_dir / name / "fault-free"})')
-    result = Soak(opts.rules, opts.robots, baseline.finished_seconds)
-    print(f'{name}: fault-free {baseline.finished_seconds:.1f} s', flush=True)
+    times = []
+    for i in range(fault_free_runs):
+        log_dir = base_dir / name / f'fault-free{i + 1}'
+        baseline = run_team(replace(opts, log_dir=str(log_dir)))
+        if not baseline.ok:
+            raise TermesInputError(f'a fault-free run of {name} failed: '
+                                   f'{baseline.error or "not clean"} (logs in {log_dir})')
+        times.append(baseline.finished_seconds)
+    result = Soak(opts.rules, opts.robots, statistics.median(times))
+    print(f'{name}: fault-free {result.baseline_seconds:.1f} s (median of '
+          f'{", ".join(f"{t:.1f}" for t in times)} s)', flush=True)
     for i in range(runs):
         run_dir = base_dir / name / f'run{i + 1}'
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -95,7 +102,7 @@ def soak(opts: TeamOptions, runs: int, kills: int, lease: float, seed: int, full
             if disk is not None:
                 disk.unmount()
         result.runs.append(report)
-        print(f'{name} run {i + 1}: {run_line(report, baseline.finished_seconds)}', flush=True)
+        print(f'{name} run {i + 1}: {run_line(report, result.baseline_seconds)}', flush=True)
         for event in report.events:
             print(f'  - {event}', flush=True)
     return result
@@ -131,8 +138,9 @@ def format_table(soaks: list[Soak]) -> str:
 
 def _run(args: argparse.Namespace) -> int:
     load_structure(args.structure)
-    if args.lease <= 0 or args.runs < 1 or min(args.robots) < 1:
-        raise TermesInputError('need --lease > 0, --runs >= 1 and --robots >= 1')
+    if args.lease <= 0 or min(args.runs, args.fault_free_runs, *args.robots) < 1:
+        raise TermesInputError('need --lease > 0, --runs >= 1, --fault-free-runs >= 1 and '
+                               '--robots >= 1')
     why_not = private_mounts()  # first: before any thread that starts processes
     base_dir = Path(args.log_dir or tempfile.mkdtemp(prefix='termes-faults-'))
     hogs = start_hogs((os.cpu_count() or 1) if args.hogs is None else args.hogs)
@@ -150,8 +158,8 @@ def _run(args: argparse.Namespace) -> int:
                                    pickup_seconds=args.move_seconds,
                                    drop_seconds=args.move_seconds, timeout=args.timeout,
                                    shared_memory=args.shared_memory)
-                soaks.append(soak(opts, args.runs, args.kills, args.lease, args.seed,
-                                  not why_not, base_dir))
+                soaks.append(soak(opts, args.fault_free_runs, args.runs, args.kills,
+                                  args.lease, args.seed, not why_not, base_dir))
     finally:
         stop_hogs(hogs)
     print(format_table(soaks))
@@ -170,6 +178,9 @@ def register(benches: argparse._SubParsersAction) -> None:
                         help='rule sets (default: dag)')
     parser.add_argument('--runs', type=int, default=1,
                         help='chaos runs per rule set and team size (default: 1)')
+    parser.add_argument('--fault-free-runs', type=int, default=3,
+                        help='fault-free runs per rule set and team size; their median is the '
+                             'fault-free time (default: 3)')
     parser.add_argument('--kills', type=int, default=2,
                         help='agents to SIGKILL per run, at most robots - 1 (default: 2)')
     parser.add_argument('--move-seconds', type=float, default=0.05,
