@@ -12,16 +12,15 @@ from pathlib import Path
 import shutil
 import signal
 import subprocess
-import threading
 import time
 from typing import Optional
 
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from termes_msgs.msg import Plan as PlanMsg, PlanProgress, WorldState
 
 from node_launcher import NodeLauncher
+from spin_thread import SpinThread
 from termes_ros.cli.processes import node_command
 from termes_ros.nodes import common
 from termes_ros.nodes.convert import matrix_of, verified_plan_of
@@ -39,19 +38,16 @@ class Watch:
         self.plans: dict[str, list[list[int]]] = {}
         self.progress: list[PlanProgress] = []
         self.world: Optional[WorldState] = None
-        self._context = rclpy.Context()
-        rclpy.init(context=self._context)
-        self._node = rclpy.create_node('faults_watch', context=self._context)
-        self._node.create_subscription(PlanMsg, common.PLAN_TOPIC, self._on_plan,
-                                       common.latched(4))
-        self._node.create_subscription(PlanProgress, common.PROGRESS_TOPIC,
-                                       self.progress.append, common.reliable(100))
-        self._node.create_subscription(WorldState, common.WORLD_STATE_TOPIC, self._on_world,
-                                       common.latched(1))
-        self._executor = SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self._node)
-        self._thread = threading.Thread(target=self._executor.spin, daemon=True)
-        self._thread.start()
+        self._spin = SpinThread(lambda context: [self._make_node(context)])
+
+    def _make_node(self, context):
+        node = rclpy.create_node('faults_watch', context=context)
+        node.create_subscription(PlanMsg, common.PLAN_TOPIC, self._on_plan, common.latched(4))
+        node.create_subscription(PlanProgress, common.PROGRESS_TOPIC, self.progress.append,
+                                 common.reliable(100))
+        node.create_subscription(WorldState, common.WORLD_STATE_TOPIC, self._on_world,
+                                 common.latched(1))
+        return node
 
     def _on_plan(self, msg: PlanMsg) -> None:
         self.plans[msg.plan_id] = verified_plan_of(msg).target
@@ -77,10 +73,7 @@ class Watch:
                 and matrix_of(w.heights) == self.plans[pid])
 
     def close(self) -> None:
-        self._executor.shutdown()
-        self._thread.join(timeout=5.0)  # no callback still running when the node is destroyed
-        self._node.destroy_node()
-        rclpy.try_shutdown(context=self._context)
+        self._spin.stop()
 
 
 @pytest.fixture

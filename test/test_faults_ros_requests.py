@@ -9,7 +9,6 @@ the node shells pass every refusal through.
 
 from __future__ import annotations
 
-import threading
 import time
 from typing import Callable
 
@@ -17,7 +16,6 @@ import needs_ros  # noqa: F401 - skips this module without rclpy and termes_msgs
 import pytest
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.task import Future
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -25,6 +23,7 @@ from termes_msgs.msg import HeightMap, Plan as PlanMsg, PlanProgress, WorldState
 from termes_msgs.srv import (ClaimStep, ExecuteStep, Heartbeat, RegisterRobot, ReportStep,
                              ResetBuild, WorldAction)
 
+from spin_thread import SpinThread
 from termes_ros.nodes import common
 from termes_ros.nodes.agent import AgentNode
 from termes_ros.nodes.convert import cell_msg, duration_msg, plan_msg
@@ -80,20 +79,10 @@ def graph(ros_env):
     One SingleThreadedExecutor, as the nodes run in production (the coordinator relies on it;
     docs/nodes.md, "Concurrency", says why not Jazzy's MultiThreadedExecutor).
     """
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    nodes = [CoordinatorNode(context=context), WorldNode(context=context), Operator(context)]
-    for node in nodes:
-        executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    yield context, nodes[0], nodes[2], nodes[1]
-    executor.shutdown()
-    thread.join(timeout=5)  # no callback still running when its node is destroyed
-    for node in nodes:
-        node.destroy_node()
-    rclpy.try_shutdown(context=context)
+    spin = SpinThread(lambda c: [CoordinatorNode(context=c), WorldNode(context=c), Operator(c)])
+    coordinator, world, operator = spin.nodes
+    yield spin.context, coordinator, operator, world
+    spin.stop()
 
 
 def publish(context, msg: PlanMsg) -> Node:
@@ -214,22 +203,8 @@ def _put_in_use(world: WorldNode, op: Operator) -> None:
 def _spinning(*make_nodes):
     """A context of its own whose nodes (``make(context)`` each) spin in a thread; returns
     (nodes, stop)."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    nodes = [make(context) for make in make_nodes]
-    for node in nodes:
-        executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-
-    def stop() -> None:
-        executor.shutdown()
-        thread.join(timeout=5)  # no callback still running when its node is destroyed
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
-    return nodes, stop
+    spin = SpinThread(lambda context: [make(context) for make in make_nodes])
+    return spin.nodes, spin.stop
 
 
 def test_a_coordinator_without_its_journal_takes_up_the_plan_the_world_holds(ros_env) -> None:
@@ -295,24 +270,13 @@ def test_a_refused_heartbeat_gives_up_the_call_the_dead_coordinator_holds(ros_en
     sent to a coordinator that had died, so it registered with the restarted coordinator 3 to
     5 s after it was up (paper-5 soak, run 7): it now gives the call up at the first refused
     heartbeat. The timeout here is 60 s, so only that can bring the second registration."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    coordinator = StalledCoordinator(context)
-    nodes = [coordinator, WorldNode(context=context), AgentNode(
-        context=context, parameter_overrides=[Parameter('service_timeout', value=60.0)])]
-    for node in nodes:
-        executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
+    (coordinator, _, _), stop = _spinning(StalledCoordinator, lambda c: WorldNode(context=c),
+                                          lambda c: AgentNode(context=c, parameter_overrides=[
+                                              Parameter('service_timeout', value=60.0)]))
     try:
         wait_for(lambda: len(coordinator.registrations) >= 2, seconds=30.0)
     finally:
-        executor.shutdown()
-        thread.join(timeout=5)
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        stop()
 
 
 class StalledWorld(Node):
@@ -355,18 +319,9 @@ def test_a_restarted_world_gets_again_at_once_the_request_the_dead_world_held(
     sent to a world that had been killed, though the world was back within a second: it now
     sends the request again when it hears a restarted world's first state. The request here is
     the one a starting agent sends first (retire its old body); its moves go the same way."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    world = StalledWorld(context)
-    planner = publish(context, message(PLAN))
-    agent = AgentNode(context=context,
-                      parameter_overrides=[Parameter('service_timeout', value=60.0)])
-    nodes = [world, planner, agent]
-    for node in nodes:
-        executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
+    (world, _, agent), stop = _spinning(StalledWorld, lambda c: publish(c, message(PLAN)),
+                                        lambda c: AgentNode(context=c, parameter_overrides=[
+                                            Parameter('service_timeout', value=60.0)]))
     try:
         wait_for(lambda: world.requests and plan_id(PLAN) in agent._plans)
         for _ in range(3):
@@ -377,8 +332,4 @@ def test_a_restarted_world_gets_again_at_once_the_request_the_dead_world_held(
         world.restart()
         wait_for(lambda: len(world.requests) >= 2, seconds=30.0)
     finally:
-        executor.shutdown()
-        thread.join(timeout=5)
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        stop()

@@ -3,17 +3,16 @@
 from __future__ import annotations
 
 import itertools
-import threading
 import time
 
 import needs_ros  # noqa: F401 - skips this module without rclpy and termes_msgs
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from termes_msgs.msg import Assignment
 from termes_msgs.srv import ClaimStep, ExecuteStep, RegisterRobot, ReportStep, WorldAction
 
+from spin_thread import SpinThread
 from termes_ros.nodes import common
 from termes_ros.nodes.convert import cell_msg, duration_msg, seconds_of, step_msg, step_of
 from termes_ros.nodes.coordinator import CoordinatorNode
@@ -27,22 +26,11 @@ from termes_ros.planning.schedule import paper_batches
 def spinning(make_nodes):
     """Yield (context, executor) with the nodes ``make_nodes(context)`` spinning in a thread of
     their own; all shut down afterwards. The body of graph fixtures."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    nodes = make_nodes(context)
-    for node in nodes:
-        executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
+    spin = SpinThread(make_nodes)
     try:
-        yield context, executor
+        yield spin.context, spin.executor
     finally:
-        executor.shutdown()
-        thread.join(timeout=5)  # no callback still running when its node is destroyed
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        spin.stop()
 
 
 @pytest.fixture(params=['paper'])

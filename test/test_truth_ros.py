@@ -9,15 +9,14 @@ one of another shape stops it), and the observer checks the order from the world
 
 from __future__ import annotations
 
-import threading
 
 import pytest
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from termes_msgs.msg import Plan as PlanMsg, WorldState
 from termes_msgs.srv import ClaimStep, ExecuteStep, RegisterRobot, ReportStep, ResetBuild
 
+from spin_thread import SpinThread
 from termes_ros.fleet.driver import perform_step
 from termes_ros.fleet.journal import WorldJournal
 from termes_ros.fleet.world import World
@@ -38,28 +37,19 @@ PID = plan_id(PLAN)
 
 @pytest.fixture
 def team(ros_env, tmp_path):
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
     journal = Parameter('journal', value=str(tmp_path / 'world.sqlite'))
-    coordinator = CoordinatorNode(context=context, parameter_overrides=[
-        Parameter('confirm_wait', value=0.5)])
-    world = WorldNode(context=context, parameter_overrides=[journal])
-    operator = Operator(context)
-    planner = rclpy.create_node('fake_planner', context=context)
-    planner.create_publisher(PlanMsg, common.PLAN_TOPIC, common.latched(1)).publish(
-        plan_msg(PLAN, PID, 'test', 1, 'paper', 1))
-    nodes = [coordinator, world, operator, planner]
-    for node in nodes:
-        executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    yield context, executor, nodes, journal
-    executor.shutdown()
-    for node in executor.get_nodes():
-        node.destroy_node()
-    rclpy.try_shutdown(context=context)
-    thread.join(timeout=5)
+
+    def make_nodes(context):
+        planner = rclpy.create_node('fake_planner', context=context)
+        planner.create_publisher(PlanMsg, common.PLAN_TOPIC, common.latched(1)).publish(
+            plan_msg(PLAN, PID, 'test', 1, 'paper', 1))
+        return [CoordinatorNode(context=context, parameter_overrides=[
+                    Parameter('confirm_wait', value=0.5)]),
+                WorldNode(context=context, parameter_overrides=[journal]), Operator(context),
+                planner]
+    spin = SpinThread(make_nodes)
+    yield spin.context, spin.executor, spin.nodes, journal
+    spin.stop()
 
 
 def test_the_world_decides_what_is_done_and_survives_a_restart(team) -> None:
