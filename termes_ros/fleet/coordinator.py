@@ -75,6 +75,10 @@ class WorldRecord:
         busy (it then follows no other plan)."""
         return bool(self.done_by or self.busy or any(map(any, self.heights or [])))
 
+    def in_use_by(self, pid: str) -> bool:
+        """Whether the world has begun plan ``pid`` (its build is under way there)."""
+        return self.plan_id == pid and self.in_use
+
 
 @dataclass(frozen=True)
 class RevisionJob:
@@ -241,7 +245,8 @@ class Coordinator:
         pid = plan_id(plan)
         if self._build is not None and self._build.plan_id == pid and not reset:
             return Ack(True, 'same plan, already loaded')
-        record = self._world_now() if self._build is not None else None
+        world = self._world_now()
+        record = world if self._build is not None else None
         dropped = ''
         if self._build is not None and not self.finished and not reset:
             if not self._world_builds_instead(record, pid):
@@ -266,7 +271,8 @@ class Coordinator:
             else:
                 self._journal.start(pid, len(plan.steps), plan, robots, rules)
         self._build = Build(plan, robots, rules, self._clock, self._fleet)
-        under_way = not reset and (done_ids or claims or self._world_in_use_by(pid))
+        under_way = not reset and bool(done_ids or claims
+                                       or world is not None and world.in_use_by(pid))
         gather = min(self.gather_seconds, self.lease_seconds) if under_way else self.gather_seconds
         self._graph = (GraphRun(plan, pid, robots, self.epoch, self._clock, gather)
                        if rules == DAG else None)
@@ -289,16 +295,11 @@ class Coordinator:
             return Ack(True, f'resumed: {len(done_ids)} steps done, {len(claims)} claimed')
         return Ack(True, 'loaded' + dropped)
 
-    def _world_in_use_by(self, pid: str) -> bool:
-        """Whether the world is in use by plan ``pid`` (its build is under way)."""
-        record = self._world_now()
-        return record is not None and record.plan_id == pid and record.in_use
-
     def _world_builds_instead(self, record: Optional[WorldRecord], pid: str) -> bool:
         """Whether the world is in use by plan ``pid``, not by the build in memory, of which no
         step is done."""
-        return (record is not None and record.plan_id == pid != self._build.plan_id
-                and record.in_use and self._build.counts().done == 0)
+        return (record is not None and record.in_use_by(pid) and pid != self._build.plan_id
+                and self._build.counts().done == 0)
 
     def resume(self) -> Optional[Ack]:
         """Resume the unfinished build the journal keeps, plan and all (None when there is
