@@ -78,7 +78,14 @@ class Nodes:
     def assert_clean_exit(self, labels: Sequence[str]) -> None:
         """Each of ``labels`` exits with code 0, its log free of tracebacks and rclpy errors."""
         for label in labels:
-            code = self.procs[label].wait(timeout=EXIT_SECONDS)
+            try:
+                code = self.procs[label].wait(timeout=EXIT_SECONDS)
+            except subprocess.TimeoutExpired:
+                self.signal(label, STACK_SIGNAL)  # where it hangs, for the failure message
+                time.sleep(1.0)
+                pytest.fail(f'{label} still ran {EXIT_SECONDS} s after the signal (exit code '
+                            f'{self.procs[label].poll()} after SIGUSR1):\n'
+                            f'{self.logs[label].read_text()}')
             text = self.logs[label].read_text()
             assert code == 0, f'{label} exited with {code}:\n{text}'
             for word in WORDS_OF_A_CRASH:
@@ -149,6 +156,44 @@ def test_sigusr1_writes_the_stacks_of_a_waiting_agent_which_then_stops_cleanly(r
     assert 'most recent call first' in nodes.logs['robot1'].read_text()
     nodes.signal('robot1', signal.SIGINT)
     nodes.assert_clean_exit(['robot1'])
+
+
+HANGING_CLEANUP = """
+import time
+from rclpy.node import Node
+from termes_ros.nodes import common
+
+class HangsInCleanup(Node):
+    def __init__(self):
+        super().__init__('hangs_in_cleanup')
+        print('spinning', flush=True)
+
+    def destroy_node(self):
+        time.sleep(600)
+
+common.CLEANUP_SECONDS = 1.0
+common.run(HangsInCleanup)
+"""
+
+
+def test_a_node_whose_cleanup_hangs_writes_its_stacks_and_ends(ros_env, tmp_path):
+    log = tmp_path / 'hangs.log'
+    with open(log, 'w') as out:
+        proc = subprocess.Popen([sys.executable, '-c', HANGING_CLEANUP], env=ros_env,
+                                stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    deadline = time.monotonic() + 30.0
+    while 'spinning' not in log.read_text():
+        assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    try:
+        code = proc.wait(timeout=EXIT_SECONDS)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        pytest.fail('a clean-up that hangs was not bounded')
+    text = log.read_text()
+    assert code == 1, text
+    assert 'in destroy_node' in text, text  # its stack says where it hung
 
 
 @pytest.mark.parametrize('number', SIGNALS)

@@ -30,7 +30,7 @@ import os
 import secrets
 import threading
 import time
-from typing import Any, Callable, Optional
+from typing import Any, Callable, NoReturn, Optional
 
 import numpy as np
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -539,10 +539,10 @@ class AgentNode(Node):
         super().destroy_node()
 
 
-def main(args: Optional[list[str]] = None) -> int:
+def main(args: Optional[list[str]] = None) -> NoReturn:
     """Console entry point ``agent``."""
-    return common.run(AgentNode, args)
+    common.run(AgentNode, args)
 
 
 if __name__ == '__main__':
-    raise SystemExit(main())
+    main()

@@ -6,11 +6,13 @@ topics and services; an agent's own topics (``state``) are relative to its names
 
 from __future__ import annotations
 
+import faulthandler
 import functools
 import inspect
 import math
+import os
 import sys
-from typing import Any, Callable, Optional
+from typing import Any, Callable, NoReturn, Optional
 
 import rclpy
 from rclpy.exceptions import InvalidHandle
@@ -56,6 +58,8 @@ clean-up destroyed under it: an orderly end once the node is stopping."""
 
 SPIN_TIMEOUT_SECONDS = 0.1
 """Longest wait of one ``spin_once`` of a node, so a stop signal is seen that soon."""
+CLEANUP_SECONDS = 10.0
+"""Longest clean-up of a stopping node (an agent's alone waits up to 2 s for its worker)."""
 
 ROBOT_STATE_DEPTH = 10000
 """History kept per robot state topic, so an observer that starts late or lags misses nothing
@@ -212,11 +216,11 @@ def guarded(handler: Callable) -> Callable:
     return guard
 
 
-def run(make_node: Callable[[], Node], args: Optional[list[str]] = None) -> int:
+def run(make_node: Callable[[], Node], args: Optional[list[str]] = None) -> NoReturn:
     """Create the node and spin it on a SingleThreadedExecutor until a stop signal (the Jazzy
-    idiom, one ``spin_once`` at a time); returns an exit code. Every node is written for one
-    thread: Jazzy's MultiThreadedExecutor also busy-loops while a task waits for a free worker
-    (ros2/rclpy#1547).
+    idiom, one ``spin_once`` at a time), clean up, and end the process with its exit code.
+    Every node is written for one thread: Jazzy's MultiThreadedExecutor also busy-loops while
+    a task waits for a free worker (ros2/rclpy#1547).
 
     SIGINT and SIGTERM stop the node with exit code 0 (:mod:`termes_ros.nodes.signals`),
     whenever they come. rclpy installs no signal handlers (nothing shuts the context down under
@@ -224,7 +228,21 @@ def run(make_node: Callable[[], Node], args: Optional[list[str]] = None) -> int:
     a signal is only recorded and the loop ends before the next ``spin_once`` (at most
     :data:`SPIN_TIMEOUT_SECONDS` later), so it never lands inside rclpy. Bad input
     (TermesInputError while building the node) is logged as one line, exit code 2.
+
+    The clean-up (the node, the context, and with it the DDS participant) is bounded by
+    :data:`CLEANUP_SECONDS`: past that, every thread's stack goes to stderr and the process
+    ends with code 1. Then the process ends at once (``os._exit``): nothing of the node is left,
+    and the interpreter's own teardown would run the middleware's static destructors, which
+    Fast DDS has been reported to hang in at exit (eProsima/Fast-DDS#1921).
     """
+    code = _spin(make_node, args)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def _spin(make_node: Callable[[], Node], args: Optional[list[str]]) -> int:
+    """:func:`run` up to the end of the process: its exit code."""
     signals.interrupt_on_signals()
     node = None
     try:
@@ -242,7 +260,10 @@ def run(make_node: Callable[[], Node], args: Optional[list[str]] = None) -> int:
         pass
     finally:
         signals.ignore_signals()
+        faulthandler.dump_traceback_later(CLEANUP_SECONDS, exit=True)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        rclpy.get_default_context().destroy()
+        faulthandler.cancel_dump_traceback_later()
     return 0

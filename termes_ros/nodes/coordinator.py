@@ -33,7 +33,7 @@ import os
 from pathlib import Path
 import secrets
 import time
-from typing import Any, Optional
+from typing import Any, NoReturn, Optional
 
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -581,10 +581,10 @@ def admin_token(path: str) -> str:
     return lines[0].strip() if lines else ''
 
 
-def main(args: Optional[list[str]] = None) -> int:
+def main(args: Optional[list[str]] = None) -> NoReturn:
     """Console entry point ``coordinator``."""
-    return common.run(CoordinatorNode, args)
+    common.run(CoordinatorNode, args)
 
 
 if __name__ == '__main__':
-    raise SystemExit(main())
+    main()

@@ -21,7 +21,7 @@ only while its grid is empty, so a second build needs a fresh world.
 
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import Any, NoReturn, Optional
 
 from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -150,10 +150,10 @@ class PlannerNode(Node):
         super().destroy_node()
 
 
-def main(args: Optional[list[str]] = None) -> int:
+def main(args: Optional[list[str]] = None) -> NoReturn:
     """Console entry point ``planner``."""
-    return common.run(PlannerNode, args)
+    common.run(PlannerNode, args)
 
 
 if __name__ == '__main__':
-    raise SystemExit(main())
+    main()

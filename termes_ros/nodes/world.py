@@ -25,7 +25,7 @@ journal) at ``diagnostics_rate`` Hz.
 from __future__ import annotations
 
 import time
-from typing import Any, Optional
+from typing import Any, NoReturn, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
@@ -405,10 +405,10 @@ def _cells(heights):
     return (((r, c), heights[r, c]) for r in range(rows) for c in range(cols) if heights[r, c])
 
 
-def main(args: Optional[list[str]] = None) -> int:
+def main(args: Optional[list[str]] = None) -> NoReturn:
     """Console entry point ``world``."""
-    return common.run(WorldNode, args)
+    common.run(WorldNode, args)
 
 
 if __name__ == '__main__':
-    raise SystemExit(main())
+    main()
