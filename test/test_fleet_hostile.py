@@ -152,7 +152,15 @@ class HostileFleet(RuleBasedStateMachine):
         if answer.status == ClaimStatus.ASSIGNED:
             client.step = answer.step
 
-    @precondition(lambda self: any(c.step is not None for c in self.clients.values()))
+    def way_clear(self) -> bool:
+        """No dead robot's body is on the grid: a body left on the structure blocks the ways
+        through its cell until its lease lapses and the world takes it off (a driver then waits,
+        which this model does not)."""
+        return all(self.world.robots[rid].cell is None
+                   for rid in self.dead if rid in self.world.robots)
+
+    @precondition(lambda self: any(c.step is not None for c in self.clients.values())
+                  and self.way_clear())
     @rule(data=st.data())
     def execute_and_report(self, data) -> None:
         rid = data.draw(st.sampled_from(sorted(r for r, c in self.clients.items() if c.step)))
@@ -164,7 +172,8 @@ class HostileFleet(RuleBasedStateMachine):
         self.zombies.append((rid, copy.copy(client)))
         client.step = None
 
-    @precondition(lambda self: any(c.step is not None for c in self.clients.values()))
+    @precondition(lambda self: any(c.step is not None for c in self.clients.values())
+                  and self.way_clear())
     @rule(data=st.data(), block_moved=st.booleans())
     def die_mid_step(self, data, block_moved: bool) -> None:
         """The robot stops for good, before or right after moving its block."""
@@ -188,6 +197,7 @@ class HostileFleet(RuleBasedStateMachine):
             self.dead.pop(rid, None)
             self.world.retire(rid)
 
+    @precondition(lambda self: self.way_clear())
     @rule()
     def coordinator_restarts(self) -> None:
         """A new coordinator on the same journal; the planner sends the same plan again.
