@@ -24,6 +24,8 @@ from termes_ros.fleet.deployment import (agent_nodes, central_nodes, describe_di
 from termes_ros.planning.errors import TermesInputError
 
 PACKAGE = 'termes_ros'
+RESPAWN_DELAY_SECONDS = 1.0
+"""Pause before a node with ``respawn`` is started again."""
 _RESOLVED = 'termes_discovery'
 """Launch configuration holding the settings once resolved, so an included file that resolves
 the same again does not log them twice."""
@@ -82,7 +84,8 @@ def environment() -> OpaqueFunction:
 def _nodes(specs: list[NodeSpec], params_file: str) -> list[Node]:
     return [Node(package=PACKAGE, executable=s.executable, name=s.executable,
                  namespace=s.namespace or None, output='screen',
-                 parameters=[params_file, dict(s.parameters)]) for s in specs]
+                 parameters=[params_file, dict(s.parameters)], respawn=s.respawn,
+                 respawn_delay=RESPAWN_DELAY_SECONDS) for s in specs]
 
 
 def _central(context: LaunchContext) -> list[Node]:

@@ -18,7 +18,7 @@ import os
 import time
 from typing import Optional
 
-from termes_ros.cli.host import add_host_arguments, exit_report, POLL_SECONDS, running_nodes
+from termes_ros.cli.host import add_host_arguments, POLL_SECONDS, running_nodes
 from termes_ros.cli.processes import spin_once
 from termes_ros.fleet.deployment import (agent_nodes, robot_ids, UNREACHABLE_LOG_SECONDS,
                                          unreachable_message, WORLD)
@@ -71,7 +71,7 @@ def _run(args: argparse.Namespace) -> int:
         ended: Optional[float] = None
         while True:
             spin_once(executor, POLL_SECONDS)
-            error = exit_report(processes)
+            error = processes.exit_report()
             if error:
                 print(f'termes agents: {error}', flush=True)
                 return 1

@@ -20,7 +20,7 @@ import json
 from pathlib import Path
 import time
 
-from termes_ros.cli.host import add_host_arguments, exit_report, POLL_SECONDS, running_nodes
+from termes_ros.cli.host import add_host_arguments, POLL_SECONDS, running_nodes
 from termes_ros.cli.processes import spin_once, spin_until
 from termes_ros.cli.team import build_progress, format_summary
 from termes_ros.cli.team_run import build_settled, fill_summary, TeamSummary
@@ -93,7 +93,7 @@ def _run(args: argparse.Namespace) -> int:
                 if time.monotonic() - last_follow >= FOLLOW_SECONDS:
                     follow_robots(observer)
                     last_follow = time.monotonic()
-                error = exit_report(processes)
+                error = processes.exit_report()
                 if error:
                     summary = _summary(args, observer, started, error)
                     break

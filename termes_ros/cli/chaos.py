@@ -253,7 +253,7 @@ class ChaosRun:
                                       key=lambda e: e[0]):
                 self._timeline.remove((when, fault))
                 self._inject(fault, now, share, start)
-            error = self._check_processes(now)
+            error = self._check_processes(now, start)
             if error:
                 return error
             finished = progress is not None and progress.state == BuildState.FINISHED
@@ -322,7 +322,7 @@ class ChaosRun:
     def _expect(self, name: str, why: str) -> None:
         self._expected[name] = (why, time.monotonic() + EXIT_WAIT_SECONDS)
 
-    def _check_processes(self, now: float) -> str:
+    def _check_processes(self, now: float, start: float) -> str:
         """Handle the processes that ended (expected or not) and the expected ends that did not
         come; '' or the error that ends the run."""
         team = self.team
@@ -342,9 +342,11 @@ class ChaosRun:
                 self._free_disk(now)
         exited = team.exited()
         if exited is not None and exited[0] not in self._expected:
-            name, code = exited
-            tail = ' | '.join(team.log_tail(name, 2))
-            return f'{name} exited with code {code}: {tail}'
+            error = team.exit_report()
+            if error is None:
+                self.report.events.append(f'{exited[0]} heard nothing, started again '
+                                          f'({now - start:.1f} s)')
+            return error or ''
         return ''
 
     def _stopped_by_journal(self, name: str, code: int, why: str) -> None:

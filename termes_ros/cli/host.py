@@ -14,7 +14,7 @@ from contextlib import contextmanager
 import os
 from pathlib import Path
 import tempfile
-from typing import Any, Iterator, Optional, Sequence
+from typing import Any, Iterator, Sequence
 
 from termes_ros.cli.processes import node_command, observed_team, TeamProcesses
 from termes_ros.fleet.deployment import (describe_discovery, discovery_settings, NodeSpec,
@@ -91,14 +91,3 @@ def running_nodes(specs: Sequence[NodeSpec], args: argparse.Namespace, what: str
             yield processes, observer, executor
         finally:
             processes.stop()
-
-
-def exit_report(processes: TeamProcesses) -> Optional[str]:
-    """'<name> exited with code N: <its last log lines>' for the first node that exited by
-    itself, or None while all run."""
-    exited = processes.exited()
-    if exited is None:
-        return None
-    name, code = exited
-    tail = processes.log_tail(name, 3)
-    return f'{name} exited with code {code}: ' + ' | '.join(tail)

@@ -16,6 +16,7 @@ import sys
 import time
 from typing import Any, Callable, Iterator, Optional, Sequence
 
+from termes_ros.fleet.hearing import DEAF_EXIT
 from termes_ros.nodes.signals import STACK_SIGNAL
 from termes_ros.package_files import LOOPBACK_PROFILE
 from termes_ros.planning.errors import TermesInputError
@@ -179,6 +180,21 @@ class TeamProcesses:
         proc = self.procs.pop(name)
         stop_processes([proc])
         return proc.returncode
+
+    def exit_report(self) -> Optional[str]:
+        """'<name> exited with code N: <its last log lines>' for the first node that exited by
+        itself, or None while all run. A node that ended with
+        :data:`~termes_ros.fleet.hearing.DEAF_EXIT` (it saw a peer it could not hear, and a
+        fresh process may: docs/faults.md) is started again instead, as a supervisor would."""
+        exited = self.exited()
+        if exited is None:
+            return None
+        name, code = exited
+        if code == DEAF_EXIT:
+            self.forget(name)
+            self.start(name)
+            return None
+        return f'{name} exited with code {code}: ' + ' | '.join(self.log_tail(name, 3))
 
     def exited(self) -> Optional[tuple[str, int]]:
         """The first live process (in start order) that exited by itself and its code, or

@@ -162,11 +162,9 @@ def _watch(opts: TeamOptions, observer, executor, team: TeamProcesses, start: fl
             on_progress(observer.progress)
             if observer.progress.state == BuildState.FINISHED:
                 return ''
-        exited = team.exited()
-        if exited is not None:
-            name, code = exited
-            tail = team.log_tail(name, 3)
-            return f'{name} exited with code {code}: ' + ' | '.join(tail)
+        error = team.exit_report()
+        if error:
+            return error
         if time.monotonic() - start > opts.timeout:
             team.dump_stacks()
             return (f'timed out after {opts.timeout:.0f} s (logs in {log_dir}, with the stacks '

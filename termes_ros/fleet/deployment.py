@@ -39,12 +39,15 @@ _ROBOT_ID = re.compile(r'[A-Za-z][A-Za-z0-9_]*')
 @dataclass(frozen=True)
 class NodeSpec:
     """One node to start: its process name (log file, launch output), the package executable,
-    its namespace ('' for the root) and the parameters that override the parameter file."""
+    its namespace ('' for the root), the parameters that override the parameter file, and
+    whether a launch starts it again when it ends by itself (the coordinator: one that hears
+    nothing ends so, docs/faults.md)."""
 
     label: str
     executable: str
     namespace: str = ''
     parameters: Mapping[str, Any] = field(default_factory=dict)
+    respawn: bool = False
 
 
 WORLD = NodeSpec('world', 'world')
@@ -66,7 +69,8 @@ def central_nodes(structure: str, robots: int, rules: str, world: bool = True
         raise TermesInputError(f'robot count must be at least 1, got {robots}')
     planner = NodeSpec('planner', 'planner',
                        parameters={'structure': structure, 'robots': robots, 'rules': rules})
-    return ([WORLD] if world else []) + [NodeSpec('coordinator', 'coordinator'), planner]
+    coordinator = NodeSpec('coordinator', 'coordinator', respawn=True)
+    return ([WORLD] if world else []) + [coordinator, planner]
 
 
 def agent_nodes(robot_ids: Sequence[str]) -> list[NodeSpec]:

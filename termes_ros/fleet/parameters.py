@@ -22,7 +22,8 @@ PROBABILITY = (0.0, True, 1.0)
 RANGES: dict[str, dict[str, tuple[float, bool, float]]] = {
     'coordinator': {'lease_seconds': POSITIVE, 'progress_rate': POSITIVE,
                     'progress_max_rate': POSITIVE, 'max_claim_wait': NON_NEGATIVE,
-                    'confirm_wait': NON_NEGATIVE, 'diagnostics_rate': POSITIVE},
+                    'confirm_wait': NON_NEGATIVE, 'diagnostics_rate': POSITIVE,
+                    'deaf_seconds': NON_NEGATIVE},
     'world': {'publish_rate': POSITIVE, 'marker_rate': POSITIVE, 'block_size': POSITIVE,
               'diagnostics_rate': POSITIVE},
     'agent': {'move_seconds': NON_NEGATIVE, 'pickup_seconds': NON_NEGATIVE,

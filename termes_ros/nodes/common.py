@@ -216,6 +216,16 @@ def guarded(handler: Callable) -> Callable:
     return guard
 
 
+class NodeExit(Exception):
+    """Raised by a node's callback to end its process with exit ``code`` and one line
+    (``termes: error: <message>``): a state the node cannot go on from, but a fresh process
+    can."""
+
+    def __init__(self, code: int, message: str) -> None:
+        super().__init__(message)
+        self.code = code
+
+
 def run(make_node: Callable[[], Node], args: Optional[list[str]] = None) -> NoReturn:
     """Create the node and spin it on a SingleThreadedExecutor until a stop signal (the Jazzy
     idiom, one ``spin_once`` at a time), clean up, and end the process with its exit code.
@@ -227,7 +237,8 @@ def run(make_node: Callable[[], Node], args: Optional[list[str]] = None) -> NoRe
     the executor); while the node is built a signal raises KeyboardInterrupt, and once it spins
     a signal is only recorded and the loop ends before the next ``spin_once`` (at most
     :data:`SPIN_TIMEOUT_SECONDS` later), so it never lands inside rclpy. Bad input
-    (TermesInputError while building the node) is logged as one line, exit code 2.
+    (TermesInputError while building the node) is logged as one line, exit code 2; a
+    :class:`NodeExit` out of a callback, as one line with its exit code.
 
     The clean-up (the node, the context, and with it the DDS participant) is bounded by
     :data:`CLEANUP_SECONDS`: past that, every thread's stack goes to stderr and the process
@@ -256,6 +267,9 @@ def _spin(make_node: Callable[[], Node], args: Optional[list[str]]) -> int:
     except TermesInputError as exc:
         print(f'termes: error: {exc}', file=sys.stderr)
         return 2
+    except NodeExit as exc:
+        print(f'termes: error: {exc}', file=sys.stderr)
+        return exc.code
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

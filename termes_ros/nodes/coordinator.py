@@ -47,6 +47,7 @@ from termes_msgs.srv import (ClaimStep, Heartbeat, RegisterRobot, ReportStep, Re
 from termes_ros.fleet.build import Build
 from termes_ros.fleet.coordinator import Assignment, Coordinator, RevisionJob, WorldRecord
 from termes_ros.fleet.graph_run import Phase
+from termes_ros.fleet.hearing import DEAF_EXIT, Hearing
 from termes_ros.fleet.health import (journal_health, Lag, lag_health, lease_health,
                                      refusal_health, Tally)
 from termes_ros.fleet.journal import Journal
@@ -75,6 +76,10 @@ REPUBLISH_SECONDS = 5.0
 """Period at which the revision in force is published again (dag rules): a revision is a large
 message, and an agent that missed it under load picks it up from the next copy."""
 UNHEARD_REPUBLISH_SECONDS = 0.5
+HEARING_SECONDS = 0.5
+"""Period at which the coordinator checks that it hears the world node it sees."""
+WORLD_NODE = '/world'
+"""The world node's fully qualified name, its diagnostics' hardware id."""
 """The same period while a member of the running revision has not counted in it yet (the
 message may be lost on a lossy link, and the robots cannot start without it)."""
 
@@ -117,6 +122,13 @@ class CoordinatorNode(Node):
                                 'dag rules: longest wait for the planned team before the first '
                                 'schedule revision, s (at most lease_seconds for a build under '
                                 'way)')
+        deaf = common.declare(self, 'deaf_seconds', 30.0,
+                              'exit (code 3) when the world node is seen this long and none of '
+                              'its /diagnostics is heard: this node is deaf, or the world '
+                              'hung; a supervisor starts it again, s (0: never; more than the '
+                              'DDS participant lease, 20 s, for a killed world leaves the graph '
+                              'only then)')
+        self._hearing = Hearing(deaf, max_gap=1.0) if deaf > 0 else None
         self._world_record: Optional[WorldRecord] = None
         self._held_plans: dict[str, tuple[PlanMsg, Plan, str]] = {}
         self._world_wait_until = time.monotonic() + WORLD_WAIT_SECONDS
@@ -175,6 +187,11 @@ class CoordinatorNode(Node):
                                                     callback_group=group)
         self._world_action = self.create_client(WorldAction, common.WORLD_ACTION_SERVICE,
                                                 callback_group=group)
+        if self._hearing is not None:
+            self.create_subscription(DiagnosticArray, common.DIAGNOSTICS_TOPIC,
+                                     self._on_diagnostics, common.reliable(10),
+                                     callback_group=group)
+            self.create_timer(HEARING_SECONDS, self._check_hearing, callback_group=group)
         self._plan_pub = None
         self._resume()
 
@@ -294,6 +311,22 @@ class CoordinatorNode(Node):
             if refused is not None and msg.plan_id != self.coordinator.plan_id:
                 self._heard(*refused)  # taken if the world is in use by it (load_plan)
             self._changed()
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        if any(status.hardware_id == WORLD_NODE for status in msg.status):
+            self._hearing.heard(time.monotonic())
+
+    def _check_hearing(self) -> None:
+        """Exit (code 3) once the world node has been in the graph for ``deaf_seconds`` and
+        none of its diagnostics heard (:class:`~termes_ros.fleet.hearing.Hearing`)."""
+        seen = any(f'{info.node_namespace.rstrip("/")}/{info.node_name}' == WORLD_NODE
+                   for info in self.get_publishers_info_by_topic(common.DIAGNOSTICS_TOPIC))
+        hearing = self._hearing
+        now = time.monotonic()
+        if hearing.observe(now, seen):
+            raise common.NodeExit(DEAF_EXIT, 'coordinator hears nothing from the world node: '
+                                  f'seen for {hearing.silent_for(now):.0f} s, none of its '
+                                  'diagnostics heard (this node is deaf, or the world hung)')
 
     def _world_ready(self) -> bool:
         """Whether the world has the grid of the plan being built (steps wait until it has)."""
