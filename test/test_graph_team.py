@@ -245,14 +245,16 @@ def test_a_robot_that_joins_gets_a_share_of_the_steps_left():
     assert team.world.done_by and 'robot9' in set(team.world.done_by.values())
 
 
-@pytest.mark.parametrize('under_way', ['no', 'journal', 'world'])
+@pytest.mark.parametrize('under_way', ['no', 'journal', 'world', 'dropped'])
 def test_a_build_under_way_gathers_robots_for_a_lease_at_most(under_way, tmp_path):
     """A restarted coordinator gathered for all of ``gather_seconds`` while the robots still at
-    work registered again within about a heartbeat (the dag-5 soak lost 6.3 s a run to it)."""
+    work registered again within about a heartbeat (the dag-5 soak lost 6.3 s a run to it).
+    'dropped': it had taken another planner's plan first and dropped that unstarted build for
+    the plan the world is in use by; it gathered for all of ``gather_seconds`` too."""
     now = [0.0]
     pid = plan_id(CASTLE)
     heights = [[0] * CASTLE.shape[1] for _ in range(CASTLE.shape[0])]
-    heights[0][0] = int(under_way == 'world')  # a block on the grid: the world is in use
+    heights[0][0] = int(under_way in ('world', 'dropped'))  # a block: the world is in use
     journal = Journal(tmp_path / 'coordinator.sqlite')
     if under_way == 'journal':
         journal.start(pid, len(CASTLE.steps), CASTLE, 2, DAG)
@@ -260,7 +262,10 @@ def test_a_build_under_way_gathers_robots_for_a_lease_at_most(under_way, tmp_pat
     record = WorldRecord(pid, {}, heights)
     coordinator = Coordinator(lease_seconds=3.0, clock=lambda: now[0], journal=journal,
                               world=lambda: record, gather_seconds=5.0)
-    assert coordinator.load_plan(CASTLE, 2, DAG).accepted
+    if under_way == 'dropped':
+        assert coordinator.load_plan(make_plan([[1, 2]]), 2, DAG).accepted
+    ack = coordinator.load_plan(CASTLE, 2, DAG)
+    assert ack.accepted and ('dropped' in ack.reason) == (under_way == 'dropped'), ack.reason
     session = coordinator.register('r1').session
 
     def job_at(seconds: float) -> Optional[RevisionJob]:

@@ -271,8 +271,11 @@ class Coordinator:
             else:
                 self._journal.start(pid, len(plan.steps), plan, robots, rules)
         self._build = Build(plan, robots, rules, self._clock, self._fleet)
-        under_way = not reset and bool(done_ids or claims
-                                       or world is not None and world.in_use_by(pid))
+        # Robots are at work on a build with steps done or claimed, or one the world is in
+        # use by (also when an unstarted build was dropped for it): they register again
+        # within about a heartbeat.
+        under_way = (not reset or bool(dropped)) and bool(
+            done_ids or claims or world is not None and world.in_use_by(pid))
         gather = min(self.gather_seconds, self.lease_seconds) if under_way else self.gather_seconds
         self._graph = (GraphRun(plan, pid, robots, self.epoch, self._clock, gather)
                        if rules == DAG else None)
