@@ -35,6 +35,19 @@ def test_bad_parameters_give_the_same_exit_code_and_line(forked_nodes, ros_env, 
                              '>= 1 and <= 1024, got 0')
 
 
+def test_malformed_ros_arguments_are_a_one_line_error(forked_nodes, ros_env, tmp_path):
+    for popen, log in ((subprocess.Popen, tmp_path / 'cold.log'),
+                       (forked_nodes.popen, tmp_path / 'forked.log')):
+        with open(log, 'w') as out:
+            proc = popen(node_command('world') + ['-p'], env=ros_env, stdout=out,
+                         stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        assert proc.wait(timeout=60) == 2
+        text = log.read_text()
+        assert 'Traceback' not in text, text
+        assert text.strip().splitlines()[-1].startswith(
+            'termes: error: bad ROS arguments: failed to initialize rcl: '), text
+
+
 def test_a_forked_node_stops_on_sigint_and_reports_a_kill(forked_nodes, ros_env, tmp_path):
     log = tmp_path / 'planner.log'
     planner = _start(forked_nodes.popen, ros_env, log, 'planner', 'structure:=castle')

@@ -257,7 +257,10 @@ def _spin(make_node: Callable[[], Node], args: Optional[list[str]]) -> int:
     signals.interrupt_on_signals()
     node = None
     try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        except rclpy_implementation.RCLError as exc:  # malformed --ros-args
+            raise TermesInputError(f'bad ROS arguments: {exc}') from None
         node = make_node()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
