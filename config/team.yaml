@@ -44,8 +44,8 @@ coordinator:
     # Dag rules: longest wait for the planned team before the first schedule revision, seconds.
     gather_seconds: 5.0
     # Exit (code 3, to be started again) when the world node is seen this long and none of its
-    # diagnostics heard, seconds (0: never); above the DDS participant lease, 20 s.
-    deaf_seconds: 30.0
+    # diagnostics heard, seconds (0: never).
+    deaf_seconds: 10.0
 
 world:
   ros__parameters:

@@ -122,12 +122,10 @@ class CoordinatorNode(Node):
                                 'dag rules: longest wait for the planned team before the first '
                                 'schedule revision, s (at most lease_seconds for a build under '
                                 'way)')
-        deaf = common.declare(self, 'deaf_seconds', 30.0,
+        deaf = common.declare(self, 'deaf_seconds', 10.0,
                               'exit (code 3) when the world node is seen this long and none of '
                               'its /diagnostics is heard: this node is deaf, or the world '
-                              'hung; a supervisor starts it again, s (0: never; more than the '
-                              'DDS participant lease, 20 s, for a killed world leaves the graph '
-                              'only then)')
+                              'hung; a supervisor starts it again, s (0: never)')
         self._hearing = Hearing(deaf, max_gap=1.0) if deaf > 0 else None
         self._world_record: Optional[WorldRecord] = None
         self._held_plans: dict[str, tuple[PlanMsg, Plan, str]] = {}
