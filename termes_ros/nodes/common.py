@@ -244,8 +244,10 @@ def run(make_node: Callable[[], Node], args: Optional[list[str]] = None) -> NoRe
     :data:`CLEANUP_SECONDS`: past that, every thread's stack goes to stderr and the process
     ends with code 1. Then the process ends at once (``os._exit``): nothing of the node is left,
     and the interpreter's own teardown would run the middleware's static destructors, which
-    Fast DDS has been reported to hang in at exit (eProsima/Fast-DDS#1921).
+    Fast DDS has been reported to hang in at exit (eProsima/Fast-DDS#1921). A fatal signal
+    (a segmentation fault inside a library) writes every thread's stack to stderr first.
     """
+    faulthandler.enable(all_threads=True)  # a fatal signal (SIGSEGV in a library) writes stacks
     code = _spin(make_node, args)
     sys.stdout.flush()
     sys.stderr.flush()
