@@ -76,12 +76,12 @@ REPUBLISH_SECONDS = 5.0
 """Period at which the revision in force is published again (dag rules): a revision is a large
 message, and an agent that missed it under load picks it up from the next copy."""
 UNHEARD_REPUBLISH_SECONDS = 0.5
+"""The same period while a member of the running revision has not counted in it yet (the
+message may be lost on a lossy link, and the robots cannot start without it)."""
 HEARING_SECONDS = 0.5
 """Period at which the coordinator checks that it hears the world node it sees."""
 WORLD_NODE = '/world'
 """The world node's fully qualified name, its diagnostics' hardware id."""
-"""The same period while a member of the running revision has not counted in it yet (the
-message may be lost on a lossy link, and the robots cannot start without it)."""
 
 
 class CoordinatorNode(Node):
